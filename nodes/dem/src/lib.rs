@@ -1,0 +1,28 @@
+//! A quasi-static discrete-element simulation of frictional disks (2D,
+//! feature `dim2`) or spheres (3D, feature `dim3`) in a rigid-wall box, as
+//! `shared/model.md` describes it. No ROS in here: the nodes wrap it.
+//!
+//! Data sets ([`GrainSet`], [`WallSet`], [`ContactSet`]) are kept apart from
+//! the pipeline that acts on them ([`Simulation`]); the contact law is a
+//! swappable [`ContactLaw`].
+
+pub mod contact_law;
+pub mod contacts;
+pub mod failure;
+pub mod grains;
+pub mod math;
+pub mod observables;
+pub mod packing;
+pub mod params;
+pub mod preparation;
+pub mod protocol;
+pub mod pool;
+pub mod simulation;
+pub mod walls;
+
+pub use contact_law::{ContactLaw, ContactStatus, LinearSpringDashpot};
+pub use contacts::{ContactSet, Transitions};
+pub use grains::GrainSet;
+pub use params::SimParams;
+pub use simulation::{GrainDamping, Simulation};
+pub use walls::{ForceCommand, WallId, WallSet};

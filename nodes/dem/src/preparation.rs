@@ -1,0 +1,209 @@
+//! Sample preparation (model.md sec. 4): a random gas in the unit box,
+//! compressed by walls pushed with f0, friction off, global then
+//! individual viscous drag, friction on at t = 0.
+
+use crate::contact_law::LinearSpringDashpot;
+use crate::grains::GrainSet;
+use crate::math::{Vector, DIM};
+use crate::params::{ParamError, SimParams};
+use crate::simulation::{GrainDamping, Simulation};
+use crate::walls::WallSet;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// Packing fraction assumed for the compacted sample when choosing r_max:
+/// random close packing of polydisperse disks (2D) or spheres (3D).
+#[cfg(feature = "dim2")]
+const RCP_FRACTION: f64 = 0.84;
+#[cfg(feature = "dim3")]
+const RCP_FRACTION: f64 = 0.64;
+
+/// What the preparation did, for the record.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct PreparationReport {
+    /// Largest radius.
+    pub r_max: f64,
+    /// Factor by which the radii were shrunk so that the gas fits a lattice
+    /// without overlaps (1 for all usual N).
+    pub radius_scale: f64,
+    /// Lattice spacing of the gas sites.
+    pub lattice_spacing: f64,
+    pub steps: u64,
+    pub kinetic_energy_start: f64,
+    pub kinetic_energy_end: f64,
+}
+
+/// r_max such that N grains with radii uniform in [ratio r_max, r_max] fill
+/// a square (cube) of side `width` at random close packing.
+pub fn r_max_for(n: usize, ratio: f64, width: f64) -> f64 {
+    let a = ratio;
+    let target = RCP_FRACTION * width.powi(DIM as i32);
+    let n = n as f64;
+    if DIM == 2 {
+        // <r^2> = r_max^2 (1 - a^3) / (3 (1 - a)).
+        let c = if a < 1.0 { (1.0 - a.powi(3)) / (3.0 * (1.0 - a)) } else { 1.0 };
+        (target / (n * std::f64::consts::PI * c)).sqrt()
+    } else {
+        let c = if a < 1.0 { (1.0 - a.powi(4)) / (4.0 * (1.0 - a)) } else { 1.0 };
+        (target / (n * 4.0 / 3.0 * std::f64::consts::PI * c)).cbrt()
+    }
+}
+
+/// Lattice sites for the gas: each site is the centre of a cell of side
+/// `a` inside the unit box. A random non-overlapping gas at this area
+/// fraction (about 0.53) is beyond what random sequential addition reaches
+/// (it jams at 0.547 for equal disks), so the gas is a random subset of
+/// lattice sites, jittered, with random radii and velocities.
+fn lattice_sites(n: usize) -> (f64, Vec<Vector>) {
+    let cubic = |a: f64| -> Vec<Vector> {
+        let m = (1.0 / a).floor() as usize;
+        let total = m.pow(DIM as u32);
+        (0..total)
+            .map(|mut k| {
+                let mut x = Vector::zeros();
+                for d in 0..DIM {
+                    x[d] = a * (0.5 + (k % m) as f64);
+                    k /= m;
+                }
+                x
+            })
+            .collect()
+    };
+    let a_cubic = 1.0 / (n as f64).powf(1.0 / DIM as f64).ceil();
+    let mut best = (a_cubic, cubic(a_cubic));
+    if DIM == 2 {
+        // Triangular lattice, rows a sqrt(3)/2 apart, odd rows shifted a/2.
+        let hex = |a: f64| -> Vec<Vector> {
+            let mut sites = Vec::new();
+            let dy = a * 3f64.sqrt() / 2.0;
+            let mut row = 0;
+            let mut y = 0.5 * a;
+            while y <= 1.0 - 0.5 * a {
+                let mut x = if row % 2 == 0 { 0.5 * a } else { a };
+                while x <= 1.0 - 0.5 * a {
+                    let mut v = Vector::zeros();
+                    v[0] = x;
+                    v[1] = y;
+                    sites.push(v);
+                    x += a;
+                }
+                y += dy;
+                row += 1;
+            }
+            sites
+        };
+        // Largest spacing with at least n sites, by bisection.
+        let (mut lo, mut hi) = (0.0, 1.0);
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            if hex(mid).len() >= n {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        if lo > best.0 {
+            best = (lo, hex(lo));
+        }
+    }
+    best
+}
+
+/// The gas of model.md sec. 4 for `params`: grains (at the shrink factor
+/// reported) and the unit box.
+pub fn gas(params: &SimParams) -> (GrainSet, WallSet, f64, f64) {
+    let n = params.n;
+    let mut rng = ChaCha8Rng::seed_from_u64(params.seed);
+    let mut r_max = r_max_for(n, params.radius_ratio, params.packing_width);
+    let (a, mut sites) = lattice_sites(n);
+    let scale = if a < 2.0 * r_max { a / (2.0 * r_max) } else { 1.0 };
+    r_max *= scale;
+    // Random subset of sites, then back in lattice order for locality.
+    for k in 0..n {
+        let pick = rng.gen_range(k..sites.len());
+        sites.swap(k, pick);
+    }
+    sites.truncate(n);
+    sites.sort_by(|p, q| {
+        (0..DIM)
+            .rev()
+            .map(|d| p[d].total_cmp(&q[d]))
+            .find(|o| o.is_ne())
+            .unwrap_or(std::cmp::Ordering::Equal)
+    });
+    let jitter = 0.5 * (a - 2.0 * r_max);
+    let position: Vec<Vector> = sites
+        .iter()
+        .map(|s| loop {
+            let d = Vector::from_fn(|_, _| rng.gen_range(-1.0..=1.0));
+            if d.norm_squared() <= 1.0 {
+                break s + d * jitter;
+            }
+        })
+        .collect();
+    let radius: Vec<f64> = (0..n)
+        .map(|_| r_max * rng.gen_range(params.radius_ratio..=1.0))
+        .collect();
+    let mut grains = GrainSet::new(radius, position, params.density);
+    let s = params.preparation.gas_speed;
+    for v in grains.velocity.iter_mut() {
+        *v = Vector::from_fn(|_, _| rng.gen_range(-s..=s));
+    }
+    let walls = WallSet::unit_box(params.m_wall, params.f0);
+    (grains, walls, scale, a)
+}
+
+/// The contact law of `params` for grains of mean mass `m_mean`.
+pub fn contact_law(params: &SimParams, m_mean: f64) -> LinearSpringDashpot {
+    let default = params.damping_ratio * (params.kn * m_mean).sqrt();
+    LinearSpringDashpot {
+        kn: params.kn,
+        kt: params.kt,
+        gamma_n: params.gamma_n.unwrap_or(default),
+        gamma_t: params.gamma_t.unwrap_or(default),
+    }
+}
+
+/// Time step dt = dt_factor sqrt(m_min / kn).
+pub fn time_step(params: &SimParams, m_min: f64) -> f64 {
+    params.dt_factor * (m_min / params.kn).sqrt()
+}
+
+/// A simulation of `grains` in `walls` with the law and step of `params`,
+/// at time `t`, friction `mu`.
+pub fn simulation_of(params: &SimParams, grains: GrainSet, walls: WallSet, mu: f64, t: f64) -> Simulation {
+    let law = contact_law(params, grains.m_mean());
+    let dt = time_step(params, grains.m_min());
+    let skin = params.skin_factor * grains.r_max();
+    Simulation::new(grains, walls, law, mu, dt, skin, t, params.threads)
+}
+
+/// Run the whole preparation: from the gas at `t_start` to the packing at
+/// t = 0 with friction `params.mu` switched on and fresh springs.
+pub fn prepare(params: &SimParams) -> Result<(Simulation, PreparationReport), ParamError> {
+    params.validate()?;
+    let (grains, walls, radius_scale, lattice_spacing) = gas(params);
+    let r_max = grains.r_max();
+    let q = &params.preparation;
+    let mut sim = simulation_of(params, grains, walls, 0.0, q.t_start);
+    let kinetic_energy_start = crate::observables::grain_kinetic_energy(&sim.grains);
+    let total = (-q.t_start / sim.dt).round() as u64;
+    let global = ((q.t_global_end - q.t_start) / sim.dt).round() as u64;
+    sim.damping = GrainDamping::Global(q.global_damping);
+    sim.run(global);
+    sim.damping = GrainDamping::Contactless(q.individual_damping);
+    sim.run(total - global);
+    sim.damping = GrainDamping::None;
+    sim.set_time(0.0);
+    sim.set_friction(params.mu);
+    sim.transitions = Default::default();
+    let report = PreparationReport {
+        r_max,
+        radius_scale,
+        lattice_spacing,
+        steps: sim.step_count(),
+        kinetic_energy_start,
+        kinetic_energy_end: crate::observables::grain_kinetic_energy(&sim.grains),
+    };
+    Ok((sim, report))
+}
