@@ -1,0 +1,459 @@
+#!/usr/bin/env python3
+"""Cross-check the engine (granular-dem, `dem trajectory`) against LAMMPS.
+
+Same packing, same velocities, mu = 0.25, fixed frictionless walls in both
+codes; LAMMPS runs pair_style granular with absolute (velocity) damping, the
+law of model.md section 2 (scripts/lammps/in.crosscheck.lmp). Compared at every
+dumped step: positions, velocities, kinetic energy, the set of touching pairs,
+their normal and tangential forces and their status (closed / sliding / open).
+Exit status: 0 agreement, 1 disagreement, 2 the LAMMPS set-up itself failed its
+checks (wall law or pair law against the numpy reference).
+
+Usage (from the repository root):
+  scripts/crosscheck.py                       # N=256, dem prepare, 4000 steps
+  scripts/crosscheck.py --n 256 --seed 1 --steps 4000 --every 100 --perturb 0.02
+  scripts/crosscheck.py --packing P.json      # an existing packing
+  scripts/crosscheck.py --self-test           # no engine: a synthetic packing and
+                                              # the numpy reference in its place
+
+Three codes take part:
+  engine    target/release/dem (built here with cargo if missing);
+  LAMMPS    Debian's lmp (installed if missing), in.crosscheck.lmp;
+  reference scripts/lammps/refdem.py, numpy, used twice:
+            - with LAMMPS's kinematics (no (1 + D_n/(r_i+r_j)) factor, torque
+              lever r - delta/2 as LAMMPS's pair granular): must reproduce
+              LAMMPS to rounding; this proves the LAMMPS input implements the
+              law we think (pair law, wall law, masses, inertia, integrator);
+            - with model.md's kinematics (the factor on, lever r, as the engine):
+              how far the engine is from the model as written (information).
+
+Tolerances (why): the engine and LAMMPS do not compute the same law exactly.
+  (a) model.md [2.4] multiplies the translational part of the tangential rate
+      by (1 + D_n/(r_i+r_j)), LAMMPS does not: a relative difference of
+      eps = max delta/(r_i+r_j) (delta = -D_n, the overlap), ~1e-3 in a dense
+      packing at these stiffnesses;
+  (b) the torque lever arm: the engine uses r, LAMMPS's pair granular r - delta/2
+      (we measured it: the reference only reproduces LAMMPS with r - delta/2),
+      a relative difference delta/(2r), the same order as eps;
+  (c) LAMMPS's compute pair/local re-evaluates the contact forces with the
+      full-step velocities; we convert them back to the half-step velocities
+      of the force evaluation (what the engine reports), see
+      lammps_forces_at_half_step; the conversion is exact except for contacts
+      that slide at the dump, where it is exact when they also slid during
+      the step.
+  Both (a) and (b) perturb the dynamics by a relative amount ~eps. The run is
+  damped (gamma = 0.9 sqrt(kn m), ~0.6 of critical) and short (a few contact
+  periods), so differences do not grow exponentially the way they would in a
+  long chaotic run; they do jump where a contact changes status (opens, starts
+  or stops sliding) a step earlier in one code than in the other. Hence every
+  difference is measured against eps times its natural scale, with a
+  safety factor K (default 20, --k-tol):
+    positions    max|dx|   <= K eps max|x(t) - x(0)|  (+ 1e-9 r_min rounding)
+    velocities   max|dv|   <= K eps max|v|
+    KE           |dKE|     <= K eps max KE
+    forces       max|dF|   <= K eps <F_n> + 2 kn max|dx|  at each record
+                 (the law difference ~eps F, plus the stiffness times the
+                 trajectory difference actually found -- itself bounded above;
+                 the tangential spring integrates the relative displacement,
+                 so kt ~ kn times the same bound covers it)
+    contacts     a pair present in one code only, or with another status,
+                 must be borderline: overlap or |F_t|/(mu F_n) - 1 within the
+                 same tolerances; any other mismatch is a failure.
+  A real bug (a wrong sign, a missing factor 2, a different damping) gives
+  differences ~1 in these units, well above K eps ~ 2e-2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import subprocess
+import sys
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.join(ROOT, "scripts", "lammps"))
+
+try:
+    import numpy as np
+except ImportError:  # the scripts must work on a fresh machine
+    subprocess.run([sys.executable, "-m", "pip", "install", "-q", "numpy"], check=True)
+    import numpy as np
+
+import lammpsio as L  # noqa: E402
+import refdem  # noqa: E402
+
+
+# ---------------------------------------------------------------------------
+# Engine
+# ---------------------------------------------------------------------------
+
+def dem_binary(explicit: str | None) -> str:
+    if explicit:
+        return explicit
+    exe = os.path.join(ROOT, "target", "release", "dem")
+    target = os.environ.get("CARGO_TARGET_DIR")
+    if target:
+        exe = os.path.join(target, "release", "dem")
+    if not os.path.exists(exe) or os.environ.get("CROSSCHECK_BUILD", "1") == "1":
+        subprocess.run(["cargo", "build", "--release", "-p", "granular-dem", "--bin", "dem"],
+                       cwd=ROOT, check=True)
+    return exe
+
+
+def engine_records(dem: str, packing: str, steps: int, every: int, out: str) -> list[dict]:
+    subprocess.run([dem, "trajectory", "--packing", packing, "--steps", str(steps),
+                    "--every", str(every), "--fixed-walls", "--out", out], check=True)
+    with open(out) as f:
+        d = json.load(f)
+    recs = []
+    for r in d["records"]:
+        c = r["contacts"]
+        i = np.asarray(c["i"], int); j = np.asarray(c["j"], int)
+        fn = np.asarray(c["normal_force"], float); ft = np.asarray(c["tangential_force"], float)
+        if len(i) and np.any(i >= j):
+            raise SystemExit("engine trajectory: contacts must have i < j")
+        o = np.lexsort((j, i))
+        recs.append({"step": int(r["step"]), "time": float(r["time"]),
+                     "position": np.asarray(r["position"], float).reshape(-1, 2),
+                     "velocity": np.asarray(r["velocity"], float).reshape(-1, 2),
+                     "angular_velocity": np.asarray(r["angular_velocity"], float),
+                     "kinetic_energy": float(r["kinetic_energy"]),
+                     "contacts": {"i": i[o], "j": j[o], "normal_force": fn[o], "tangential_force": ft[o]}})
+    return recs
+
+
+def reference_records(p: L.Packing, steps: int, every: int, **kw) -> list[dict]:
+    """The numpy reference, in the same record layout (forces of the last
+    evaluation, i.e. with half-step velocities, like the engine)."""
+    R = refdem.RefDEM(p, **kw)
+    recs = []
+    for s in range(0, steps + 1, every):
+        R.run(s - R.step)
+        c = R.last
+        recs.append({"step": s, "time": s * p.params["dt"], "position": R.x.copy(),
+                     "velocity": R.v.copy(), "angular_velocity": R.w.copy(),
+                     "force": R.f.copy(), "torque": R.tq.copy(),
+                     "contacts": {"i": c["i"], "j": c["j"], "normal_force": c["fn"],
+                                  "tangential_force": c["ft"]}})
+    return recs
+
+
+# ---------------------------------------------------------------------------
+# LAMMPS force convention
+# ---------------------------------------------------------------------------
+
+def lammps_forces_at_half_step(p: L.Packing, rec: dict) -> None:
+    """Convert LAMMPS's pair/local forces (re-evaluated with the full-step
+    velocities v(t)) to those of the step's force evaluation, which used the
+    half-step velocities v(t - dt/2) = v(t) - dt/2 f/m (f, the total force on
+    each grain, is dumped too). The stored spring xi is what single() used:
+    F_t(full) = -kt xi - gamma_t v_t(full), so F_t(half) = F_t(full) +
+    gamma_t (v_t(full) - v_t(half)); the spring had been shortened during the
+    step so that this is the capped force when the contact slid. When
+    single() itself capped (sliding at the dump) xi is not recoverable and the
+    sliding force mu F_n(half) is used. The overlap factor is not applied
+    (LAMMPS's own kinematics). Modifies rec["contacts"] in place."""
+    pr = p.params
+    dt = pr["dt"]
+    c = rec["contacts"]
+    i, j = c["i"], c["j"]
+    if len(i) == 0:
+        return
+    m, I, r = p.mass, p.inertia, p.radius
+    vh = rec["velocity"] - 0.5 * dt * rec["force"] / m[:, None]
+    wh = rec["angular_velocity"] - 0.5 * dt * rec["torque"] / I
+    x = rec["position"]
+    d = x[i] - x[j]
+    dist = np.linalg.norm(d, axis=1)
+    n = d / dist[:, None]
+    t = np.stack([-n[:, 1], n[:, 0]], 1)
+    delta = r[i] + r[j] - dist
+
+    def kin(v, w):
+        vr = v[i] - v[j]
+        return (vr * n).sum(1), (vr * t).sum(1) - r[i] * w[i] - r[j] * w[j]
+
+    vn_f, vt_f = kin(rec["velocity"], rec["angular_velocity"])
+    vn_h, vt_h = kin(vh, wh)
+    fn_h = np.maximum(0.0, pr["kn"] * delta - pr["gamma_n"] * vn_h)
+    fn_f = np.maximum(0.0, pr["kn"] * delta - pr["gamma_n"] * vn_f)
+    ft_f = c["tangential_force"]
+    capped = np.abs(ft_f) >= pr["mu"] * fn_f * (1 - 1e-9)
+    ft_h = ft_f + pr["gamma_t"] * (vt_f - vt_h)
+    ft_h = np.where(capped, np.sign(ft_f) * pr["mu"] * fn_h, ft_h)
+    # Sliding at the dump: F_t(half) = mu F_n(half) if the contact also slid
+    # during the step; if it did not, |F_t(half)| lies in the window
+    # (mu F_n(full) - gamma_t |dv_t|, mu F_n(half)) below the cap. The window's
+    # width is the uncertainty of the converted value.
+    unc = pr["gamma_t"] * np.abs(vt_f - vt_h) + pr["mu"] * np.abs(fn_h - fn_f)
+    c["normal_force"] = fn_h
+    c["tangential_force"] = ft_h
+    c["ft_uncertainty"] = np.where(capped, unc, 0.0)
+
+
+# ---------------------------------------------------------------------------
+# Comparison
+# ---------------------------------------------------------------------------
+
+def kinetic_energy(p: L.Packing, rec: dict) -> float:
+    return float(0.5 * (p.mass * (rec["velocity"] ** 2).sum(1)).sum()
+                 + 0.5 * (p.inertia * rec["angular_velocity"] ** 2).sum())
+
+
+def status(fn, ft, mu, tol=1e-9):
+    return np.where(np.abs(ft) >= mu * fn * (1 - tol), "S", "C")
+
+
+def compare(p: L.Packing, A: list[dict], B: list[dict], names=("engine", "LAMMPS"),
+            k_tol: float = 20.0, eps: float | None = None, verbose=True) -> dict:
+    """Compare two runs record by record. Returns a summary dict with the
+    normalized maxima and `ok`."""
+    mu = p.params["mu"]; kn = p.params["kn"]
+    bsteps = {r["step"]: r for r in B}
+    pairs = [(a, bsteps[a["step"]]) for a in A if a["step"] in bsteps]
+    if not pairs:
+        raise SystemExit(f"no common steps between {names[0]} and {names[1]}")
+    r_min = p.radius.min()
+    x0 = pairs[0][1]["position"]
+    motion = max(np.abs(b["position"] - x0).max() for _, b in pairs)
+    vmax = max(max(np.abs(b["velocity"]).max(), np.abs(b["angular_velocity"] * p.radius).max())
+               for _, b in pairs)
+    ke = [(kinetic_energy(p, a), kinetic_energy(p, b)) for a, b in pairs]
+    kemax = max(max(k) for k in ke)
+    fnb = np.concatenate([b["contacts"]["normal_force"] for _, b in pairs])
+    fn_mean = float(fnb.mean()) if len(fnb) else 1.0
+    if eps is None:
+        # largest overlap ratio delta/(r_i + r_j) seen in the run (either code)
+        eps = 0.0
+        for a, b in pairs:
+            for rec in (a, b):
+                c = rec["contacts"]
+                if len(c["i"]):
+                    dd = rec["position"][c["i"]] - rec["position"][c["j"]]
+                    rs = p.radius[c["i"]] + p.radius[c["j"]]
+                    eps = max(eps, float(((rs - np.linalg.norm(dd, axis=1)) / rs).max()))
+    tol_rel = k_tol * eps
+    tol = {"x": tol_rel * motion + 1e-9 * r_min, "v": tol_rel * vmax + 1e-12,
+           "ke": tol_rel * kemax + 1e-15}
+
+    rows = []
+    worst = {"x": 0.0, "v": 0.0, "ke": 0.0, "fn": 0.0, "ft": 0.0}
+    bad_status = 0; borderline = 0; n_cont = 0; n_unc = 0
+    for (a, b), (kea, keb) in zip(pairs, ke):
+        dx = np.abs(a["position"] - b["position"]).max()
+        dv = max(np.abs(a["velocity"] - b["velocity"]).max(),
+                 np.abs((a["angular_velocity"] - b["angular_velocity"]) * p.radius).max())
+        dke = abs(kea - keb)
+        tol["f"] = tol_rel * fn_mean + 2 * kn * dx + 1e-12 * fn_mean
+        ca, cb = a["contacts"], b["contacts"]
+        ka = {(int(x), int(y)): k for k, (x, y) in enumerate(zip(ca["i"], ca["j"]))}
+        kb = {(int(x), int(y)): k for k, (x, y) in enumerate(zip(cb["i"], cb["j"]))}
+        common = sorted(set(ka) & set(kb))
+        only = sorted(set(ka) ^ set(kb))
+        ia = np.array([ka[c] for c in common], int); ib = np.array([kb[c] for c in common], int)
+        dfn = np.abs(ca["normal_force"][ia] - cb["normal_force"][ib]) if common else np.zeros(0)
+        dft = np.abs(ca["tangential_force"][ia] - cb["tangential_force"][ib]) if common else np.zeros(0)
+        # minus the uncertainty of converted LAMMPS values (see lammps_forces_at_half_step)
+        unc = np.zeros(len(common))
+        for cc, ii in ((ca, ia), (cb, ib)):
+            if "ft_uncertainty" in cc and len(common):
+                unc = unc + cc["ft_uncertainty"][ii]
+        dft_eff = np.maximum(0.0, dft - unc)
+        n_unc += int((unc > 0).sum())
+        # status: closed / sliding among the common pairs, open for the others
+        sa = status(ca["normal_force"][ia], ca["tangential_force"][ia], mu) if common else []
+        sb = status(cb["normal_force"][ib], cb["tangential_force"][ib], mu) if common else []
+        n_cont += len(set(ka) | set(kb))
+        for k, (u, w) in enumerate(zip(sa, sb)):
+            if u != w:
+                # borderline if |F_t| is within the force tolerance of mu F_n in both codes
+                fa = ca["normal_force"][ia[k]]; fb_ = cb["normal_force"][ib[k]]
+                gap = max(abs(abs(ca["tangential_force"][ia[k]]) - mu * fa),
+                          abs(abs(cb["tangential_force"][ib[k]]) - mu * fb_))
+                if gap <= tol["f"] + unc[k]:
+                    borderline += 1
+                else:
+                    bad_status += 1
+        for c in only:
+            # a pair touching in one code only: borderline if its overlap (or its
+            # normal force) is within tolerance of zero there
+            rec, cc, kk = (a, ca, ka) if c in ka else (b, cb, kb)
+            q = kk[c]
+            dd = np.linalg.norm(rec["position"][c[0]] - rec["position"][c[1]])
+            ov = p.radius[c[0]] + p.radius[c[1]] - dd
+            if ov * kn <= tol["f"] or cc["normal_force"][q] <= tol["f"]:
+                borderline += 1
+            else:
+                bad_status += 1
+        row = dict(step=a["step"], dx=dx / r_min, dv=dv, dke=dke / max(kemax, 1e-300),
+                   ncontacts=(len(ka), len(kb)), only=len(only),
+                   dfn=float(dfn.max()) / fn_mean if len(dfn) else 0.0,
+                   dft=float(dft.max()) / fn_mean if len(dft) else 0.0,
+                   tolf=tol["f"] / fn_mean)
+        rows.append(row)
+        worst["x"] = max(worst["x"], dx / tol["x"]); worst["v"] = max(worst["v"], dv / tol["v"])
+        worst["ke"] = max(worst["ke"], dke / tol["ke"])
+        worst["fn"] = max(worst["fn"], (float(dfn.max()) if len(dfn) else 0.0) / tol["f"])
+        worst["ft"] = max(worst["ft"], (float(dft_eff.max()) if len(dft) else 0.0) / tol["f"])
+    ok = all(v <= 1.0 for v in worst.values()) and bad_status == 0
+    if verbose:
+        print(f"\n=== {names[0]} vs {names[1]}: {len(pairs)} common records, steps "
+              f"{pairs[0][0]['step']}..{pairs[-1][0]['step']}")
+        print(f"  scales: r_min={r_min:.4g}  max displacement={motion:.3g} ({motion / r_min:.3g} r_min)"
+              f"  max|v|={vmax:.3g}  max KE={kemax:.3g}  <F_n>={fn_mean:.3g}")
+        print(f"  eps = max delta/(r_i+r_j) = {eps:.3g};  K = {k_tol:g};  tolerance K*eps = {tol_rel:.3g}")
+        print(f"  {'step':>6} {'dx/r_min':>10} {'max dv':>10} {'dKE/KEmax':>10} "
+              f"{'dFn/<Fn>':>10} {'dFt/<Fn>':>10} {'tolF/<Fn>':>10} {'contacts':>11} {'unmatched':>9}")
+        for rw in rows:
+            print(f"  {rw['step']:>6} {rw['dx']:10.3e} {rw['dv']:10.3e} {rw['dke']:10.3e} "
+                  f"{rw['dfn']:10.3e} {rw['dft']:10.3e} {rw['tolf']:10.3e} {rw['ncontacts'][0]:>5}/{rw['ncontacts'][1]:<5} {rw['only']:>9}")
+        print("  worst difference / tolerance:  " +
+              "  ".join(f"{k}={v:.3g}" for k, v in worst.items()))
+        if n_unc:
+            print(f"  {n_unc} contact-records slid at a LAMMPS dump: F_t converted to the half step "
+                  "within a known window (subtracted from dFt before the tolerance test)")
+        print(f"  contact status: {n_cont} contact-records, {borderline} borderline mismatches, "
+              f"{bad_status} real mismatches")
+        print(f"  => {'AGREE' if ok else 'DISAGREE'}")
+    return dict(ok=ok, worst=worst, eps=eps, rows=rows, bad_status=bad_status, borderline=borderline)
+
+
+# ---------------------------------------------------------------------------
+# Wall law check
+# ---------------------------------------------------------------------------
+
+def wall_law_check(workdir: str) -> bool:
+    """Four spinning disks thrown at the four walls of an otherwise empty box,
+    one at rest touching a wall, one resting in a wall corner: LAMMPS (fix
+    wall/gran granular hooke, velocity damping, mu = 0, limit_damping) must
+    reproduce the engine's wall law F = max(0, kn (r - d) - gamma_n v_n) (the
+    numpy reference) to rounding -- the rebound (elastic + damped, with the
+    clipping of attractive damping at the end of the contact) and the spin,
+    which a frictionless wall cannot change."""
+    r = np.array([0.05, 0.04, 0.06, 0.045, 0.05, 0.05])
+    x = np.array([[0.2, 0.5], [0.8, 0.5], [0.5, 0.2], [0.5, 0.8], [0.3, 0.0505], [0.949, 0.951]])
+    v = np.array([[-1.0, 0.1], [0.7, -0.05], [0.02, -0.9], [0.0, 1.2], [0.0, 0.0], [0.0, 0.0]])
+    w = np.array([20.0, -10.0, 5.0, 0.0, 3.0, 0.0])
+    params = L.default_params(r)
+    params["mu"] = 0.25
+    p = L.Packing(params=params, walls=np.array([0.0, 1.0, 0.0, 1.0]), wall_vel=np.zeros(4),
+                  radius=r, x=x, v=v, w=w, raw={"dim": 2})
+    steps = int(0.25 / params["dt"])
+    every = steps // 10
+    lam = L.lammps_crosscheck_run(p, steps, every, os.path.join(workdir, "wall_law"))
+    ref = reference_records(p, steps, every, overlap_factor=False, lever="contact")
+    err = max(np.abs(a["position"] - b["position"]).max() for a, b in zip(ref, lam)) / r.min()
+    errv = max(np.abs(a["velocity"] - b["velocity"]).max() for a, b in zip(ref, lam))
+    spin = np.abs(lam[-1]["angular_velocity"] - w).max()
+    bounced = np.sign(lam[-1]["velocity"][:4]) != np.sign(v[:4])
+    rebound = np.all(bounced[np.abs(v[:4]) > 0.5])
+    ok = err < 1e-9 and errv < 1e-9 and spin == 0.0 and rebound
+    print(f"wall law check (LAMMPS fix wall/gran vs max(0, kn(r-d) - gamma_n v_n)): "
+          f"max dx/r_min={err:.2e}, max dv={errv:.2e}, spin change={spin:.1e}, "
+          f"all thrown disks rebounded={bool(rebound)}: {'OK' if ok else 'FAILED'}")
+    return ok
+
+
+# ---------------------------------------------------------------------------
+
+def perturbed(p: L.Packing, amplitude: float, seed: int) -> L.Packing:
+    """The packing's velocities plus a small random perturbation (uniform in
+    [-a, a] per component, centre-of-mass motion removed; spins a/r), so that
+    there is motion, sliding and contact changes to compare."""
+    rng = np.random.default_rng(seed)
+    q = L.Packing(params=dict(p.params), walls=p.walls.copy(), wall_vel=np.zeros(4),
+                  radius=p.radius.copy(), x=p.x.copy(), v=p.v.copy(), w=p.w.copy(),
+                  time=p.time, raw=p.raw)
+    dv = rng.uniform(-amplitude, amplitude, q.v.shape)
+    dv -= (q.mass[:, None] * dv).sum(0) / q.mass.sum()
+    q.v = q.v + dv
+    q.w = q.w + rng.uniform(-amplitude, amplitude, q.n) / q.radius
+    return q
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--n", type=int, default=256)
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--packing", help="use this packing instead of `dem prepare`")
+    ap.add_argument("--steps", type=int, default=4000)
+    ap.add_argument("--every", type=int, default=100)
+    ap.add_argument("--mu", type=float, default=0.25)
+    ap.add_argument("--perturb", type=float, default=0.02,
+                    help="amplitude of the random velocity perturbation (0: none)")
+    ap.add_argument("--perturb-seed", type=int, default=7)
+    ap.add_argument("--k-tol", type=float, default=20.0, help="safety factor K of the tolerances")
+    ap.add_argument("--dem", help="path of the dem binary (default: build it)")
+    ap.add_argument("--workdir", default=os.path.join(ROOT, "out", "crosscheck"))
+    ap.add_argument("--self-test", action="store_true",
+                    help="no engine: synthetic packing, the numpy reference stands in for it")
+    a = ap.parse_args()
+    os.makedirs(a.workdir, exist_ok=True)
+
+    print(f"LAMMPS: {L.lammps_binary()}")
+    if not wall_law_check(a.workdir):
+        sys.exit(2)
+
+    # --- the packing
+    if a.packing:
+        base = L.load_packing(a.packing)
+    elif a.self_test:
+        path = os.path.join(a.workdir, f"selftest_packing_n{a.n}_s{a.seed}.json")
+        if not os.path.exists(path):
+            L.save_packing(refdem.relaxed_test_packing(a.n, seed=a.seed), path)
+        base = L.load_packing(path)
+    else:
+        dem = dem_binary(a.dem)
+        path = os.path.join(a.workdir, f"packing_n{a.n}_s{a.seed}.json")
+        if not os.path.exists(path):
+            subprocess.run([dem, "prepare", "--n", str(a.n), "--seed", str(a.seed), "--out", path], check=True)
+        base = L.load_packing(path)
+    p = perturbed(base, a.perturb, a.perturb_seed) if a.perturb > 0 else base
+    p.params["mu"] = a.mu
+    run_path = os.path.join(a.workdir, "run_packing.json")
+    L.save_packing(p, run_path)
+    print(f"packing: N={p.n}, walls={np.round(p.walls, 5).tolist()}, dt={p.params['dt']:.4g}, "
+          f"mu={p.params['mu']}, gamma_n={p.params['gamma_n']:.4g}, {a.steps} steps, dump every {a.every}")
+
+    # --- LAMMPS
+    lam = L.lammps_crosscheck_run(p, a.steps, a.every, os.path.join(a.workdir, "lammps"))
+    ref_lmp = reference_records(p, a.steps, a.every, overlap_factor=False, lever="contact")
+    atoms = L.read_dump(os.path.join(a.workdir, "lammps", "atoms.dump"))
+    for rec, (_, at) in zip(lam, atoms):
+        # total force and torque of the step's force evaluation, for the conversion
+        rec["force"] = np.stack([at["fx"], at["fy"]], 1)
+        rec["torque"] = at["tqz"].copy()
+        if rec["step"] > 0:   # step 0: the set-up evaluation used v(0) itself
+            lammps_forces_at_half_step(p, rec)
+    print("\n[1] LAMMPS set-up check: LAMMPS vs the numpy reference with LAMMPS's kinematics "
+          "(must agree to rounding)")
+    chk = compare(p, ref_lmp, lam, names=("reference(LAMMPS law)", "LAMMPS"), k_tol=1.0, eps=1e-9)
+    if not chk["ok"]:
+        print("LAMMPS does not reproduce the intended law: fix scripts/lammps before comparing")
+        sys.exit(2)
+
+    # --- engine
+    if a.self_test:
+        print("\n(self-test: the numpy reference with model.md's kinematics stands in for the engine)")
+        eng = reference_records(p, a.steps, a.every, overlap_factor=True, lever="radius")
+    else:
+        dem = dem_binary(a.dem)
+        eng = engine_records(dem, run_path, a.steps, a.every, os.path.join(a.workdir, "engine_traj.json"))
+        for r in eng:
+            ke = kinetic_energy(p, r)
+            if abs(ke - r["kinetic_energy"]) > 1e-9 * max(ke, 1e-300):
+                print(f"note: engine kinetic_energy at step {r['step']} = {r['kinetic_energy']:.6g}, "
+                      f"from its velocities {ke:.6g}")
+        ref_model = reference_records(p, a.steps, a.every, overlap_factor=True, lever="radius")
+        print("\n[2] engine vs the numpy reference with model.md's kinematics (information)")
+        compare(p, eng, ref_model, names=("engine", "reference(model.md)"), k_tol=1.0, eps=1e-9)
+
+    print("\n[3] engine vs LAMMPS")
+    res = compare(p, eng, lam, names=("engine", "LAMMPS"), k_tol=a.k_tol)
+    sys.exit(0 if res["ok"] else 1)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,371 @@
+"""LAMMPS side of the benchmark and the cross-check: packings, data files,
+running LAMMPS, parsing its logs and dumps.
+
+Python 3.11 standard library + numpy only.
+
+The packing format is the one written by `dem prepare` (see scripts/crosscheck.py
+for the field list): a JSON object with "params", "walls" and "grains", arrays
+flattened row-major ([x0, y0, x1, y1, ...]).
+
+Conventions shared with the engine (model.md sections 1-2):
+  * disks of density rho: mass m = rho*pi*r^2, inertia I = m r^2 / 2;
+  * contact normal n = (x_i - x_j)/|x_i - x_j| (from j to i), tangent
+    t = (-n_y, n_x); the tangential force is the signed component along t of
+    the force on i;
+  * contacts are reported for i < j with 0-based indices in packing order.
+LAMMPS atom ids are 1-based: id = index + 1.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+import shutil
+import subprocess
+from dataclasses import dataclass
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+
+
+# ---------------------------------------------------------------------------
+# Packings
+# ---------------------------------------------------------------------------
+
+@dataclass
+class Packing:
+    params: dict
+    walls: np.ndarray        # [x_lo, x_hi, y_lo, y_hi]
+    wall_vel: np.ndarray     # [4]
+    radius: np.ndarray       # (N,)
+    x: np.ndarray            # (N, 2)
+    v: np.ndarray            # (N, 2)
+    w: np.ndarray            # (N,)
+    time: float = 0.0
+    raw: dict | None = None  # the parsed JSON, to write back unchanged fields
+
+    @property
+    def n(self) -> int:
+        return len(self.radius)
+
+    @property
+    def mass(self) -> np.ndarray:
+        return self.params.get("density", 1.0) * math.pi * self.radius ** 2
+
+    @property
+    def inertia(self) -> np.ndarray:
+        return 0.5 * self.mass * self.radius ** 2
+
+
+def load_packing(path: str) -> Packing:
+    with open(path) as f:
+        d = json.load(f)
+    if d.get("dim", 2) != 2:
+        raise SystemExit(f"{path}: only 2D packings are supported (dim={d.get('dim')})")
+    g = d["grains"]
+    n = len(g["radius"])
+    return Packing(
+        params=dict(d["params"]),
+        walls=np.asarray(d["walls"]["position"], float),
+        wall_vel=np.asarray(d["walls"].get("velocity", [0, 0, 0, 0]), float),
+        radius=np.asarray(g["radius"], float),
+        x=np.asarray(g["position"], float).reshape(n, 2),
+        v=np.asarray(g.get("velocity", [0.0] * 2 * n), float).reshape(n, 2),
+        w=np.asarray(g.get("angular_velocity", [0.0] * n), float),
+        time=float(d.get("time", 0.0)),
+        raw=d,
+    )
+
+
+def save_packing(p: Packing, path: str) -> None:
+    d = dict(p.raw) if p.raw else {"dim": 2}
+    d["dim"] = 2
+    d["time"] = p.time
+    d["params"] = p.params
+    d["walls"] = {"position": p.walls.tolist(), "velocity": p.wall_vel.tolist()}
+    d["grains"] = {
+        "radius": p.radius.tolist(),
+        "position": p.x.ravel().tolist(),
+        "velocity": p.v.ravel().tolist(),
+        "angular_velocity": p.w.tolist(),
+    }
+    with open(path, "w") as f:
+        json.dump(d, f)
+
+
+def default_params(radius: np.ndarray, density: float = 1.0, dt_factor: float = 0.01) -> dict:
+    """model.md section 1 defaults for the given radii."""
+    m = density * math.pi * radius ** 2
+    kn = 1600.0
+    gamma = 0.9 * math.sqrt(kn * m.mean())
+    return {"kn": kn, "kt": kn, "gamma_n": gamma, "gamma_t": gamma, "mu": 0.25,
+            "mu_wall": 0.0, "density": density, "dt": dt_factor * math.sqrt(m.min() / kn),
+            "m_wall": 0.01, "f0": 0.8}
+
+
+def make_test_packing(n: int, seed: int = 1, v_scale: float = 0.05, spacing: float = 1.9) -> Packing:
+    """A stand-in for `dem prepare`, for developing the LAMMPS side only.
+
+    Disks with radii uniform in [0.7, 1] r_max on a triangular lattice of
+    spacing `spacing` r_max, slightly jittered, inside walls that touch the
+    outer rows: neighbours with r_i + r_j > spacing r_max overlap (by up to
+    (2 - spacing) r_max), small grains are free, so there are contacts,
+    collisions, openings and sliding. Random
+    velocities of order v_scale give motion. r_max is chosen so that the
+    packing is about 0.8 across (model.md section 2).
+    """
+    rng = np.random.default_rng(seed)
+    cols = max(2, int(round(math.sqrt(n * 2 / math.sqrt(3)))))
+    rows = int(math.ceil(n / cols))
+    r_max = 0.8 / (2 * cols + 1)
+    a = spacing * r_max
+    pts = []
+    for k in range(rows):
+        for i in range(cols):
+            pts.append((a * (i + 0.5 * (k % 2)), a * math.sqrt(3) / 2 * k))
+    pts = np.array(pts[:n]) + r_max + 0.1
+    pts += rng.uniform(-0.002, 0.002, pts.shape) * r_max
+    radius = rng.uniform(0.7, 1.0, n) * r_max
+    # walls slightly inside the outermost grains' surfaces (small wall overlaps)
+    walls = np.array([pts[:, 0].min() - r_max * 0.99, pts[:, 0].max() + r_max * 0.99,
+                      pts[:, 1].min() - r_max * 0.99, pts[:, 1].max() + r_max * 0.99])
+    params = default_params(radius)
+    m = params["density"] * math.pi * radius ** 2
+    v = rng.uniform(-v_scale, v_scale, (n, 2))
+    v -= (m[:, None] * v).sum(0) / m.sum()
+    w = rng.uniform(-v_scale, v_scale, n) / r_max
+    return Packing(params=params, walls=walls, wall_vel=np.zeros(4), radius=radius,
+                   x=pts, v=v, w=w, raw={"dim": 2})
+
+
+def mean_effective_mass(p: Packing) -> float:
+    """Mean of m_i m_j / (m_i + m_j) over the packing's touching pairs
+    (falls back to m_mean/2 when there are no contacts)."""
+    i, j, _ = contacts_from_geometry(p.x, p.radius)
+    m = p.mass
+    if len(i) == 0:
+        return 0.5 * m.mean()
+    return float(np.mean(m[i] * m[j] / (m[i] + m[j])))
+
+
+def contacts_from_geometry(x: np.ndarray, radius: np.ndarray, skin: float = 0.0):
+    """All pairs i<j with |x_i - x_j| < r_i + r_j + skin, via a cell grid
+    (O(N)); returns (i, j, dist)."""
+    n = len(radius)
+    cell = 2 * radius.max() + skin
+    c = np.floor((x - x.min(0)) / cell).astype(np.int64)
+    ncx = c[:, 0].max() + 3
+    key = (c[:, 0] + 1) + ncx * (c[:, 1] + 1)
+    order = np.argsort(key, kind="stable")
+    skey = key[order]
+    I, J = [], []
+    for dx in (-1, 0, 1):
+        for dy in (-1, 0, 1):
+            nk = key + dx + ncx * dy
+            lo = np.searchsorted(skey, nk, "left")
+            hi = np.searchsorted(skey, nk, "right")
+            cnt = hi - lo
+            ii = np.repeat(np.arange(n), cnt)
+            starts = np.repeat(lo, cnt)
+            offs = np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+            jj = order[starts + offs]
+            keep = ii < jj
+            I.append(ii[keep]); J.append(jj[keep])
+    i = np.concatenate(I); j = np.concatenate(J)
+    d = np.linalg.norm(x[i] - x[j], axis=1)
+    keep = d < radius[i] + radius[j] + skin
+    i, j, d = i[keep], j[keep], d[keep]
+    o = np.lexsort((j, i))
+    return i[o], j[o], d[o]
+
+
+# ---------------------------------------------------------------------------
+# LAMMPS data file and runs
+# ---------------------------------------------------------------------------
+
+def write_data_file(p: Packing, path: str, margin: float | None = None) -> None:
+    """LAMMPS data file, atom_style sphere, 2D (z = 0, box -0.5..0.5 in z).
+
+    The box is non-periodic in x, y ('f f p') and encloses the walls with a
+    margin of one r_max: the grains are kept in by fix wall/gran, the box
+    only has to contain them. Densities written here are placeholders: the
+    input scripts call `set ... density/disc rho` so that LAMMPS uses the disk
+    mass rho*pi*r^2 (read_data would use the sphere mass 4/3 pi r^3 rho).
+    Angular velocities are given about z; %.17g keeps doubles exact.
+    """
+    if margin is None:
+        margin = p.radius.max()
+    xlo, xhi, ylo, yhi = p.walls
+    lo = min(xlo, p.x[:, 0].min() - p.radius.max()) - margin
+    hi = max(xhi, p.x[:, 0].max() + p.radius.max()) + margin
+    blo = min(ylo, p.x[:, 1].min() - p.radius.max()) - margin
+    bhi = max(yhi, p.x[:, 1].max() + p.radius.max()) + margin
+    rho = p.params.get("density", 1.0)
+    with open(path, "w") as f:
+        f.write("LAMMPS data file from scripts/lammps/lammpsio.py (2D disks)\n\n")
+        f.write(f"{p.n} atoms\n1 atom types\n\n")
+        f.write(f"{lo:.17g} {hi:.17g} xlo xhi\n{blo:.17g} {bhi:.17g} ylo yhi\n")
+        f.write("-0.5 0.5 zlo zhi\n\nAtoms # sphere\n\n")
+        for k in range(p.n):
+            f.write(f"{k + 1} 1 {2 * p.radius[k]:.17g} {rho:.17g} "
+                    f"{p.x[k, 0]:.17g} {p.x[k, 1]:.17g} 0\n")
+        f.write("\nVelocities\n\n")
+        for k in range(p.n):
+            f.write(f"{k + 1} {p.v[k, 0]:.17g} {p.v[k, 1]:.17g} 0 0 0 {p.w[k]:.17g}\n")
+
+
+def lammps_binary() -> str:
+    """Path of the LAMMPS executable; installs Debian's `lammps` if missing."""
+    out = subprocess.run(["bash", os.path.join(HERE, "ensure_lammps.sh")],
+                         check=True, capture_output=True, text=True)
+    return out.stdout.strip().splitlines()[-1]
+
+
+def mpirun_command() -> list[str] | None:
+    """`mpirun` prefix for 2 ranks if Open MPI / MPICH is installed and LAMMPS
+    is linked against it, else None."""
+    exe = shutil.which("mpirun") or shutil.which("mpiexec")
+    if not exe:
+        return None
+    # a serial (non-MPI) LAMMPS build cannot use several ranks
+    ldd = subprocess.run(["ldd", lammps_binary()], capture_output=True, text=True).stdout
+    if "libmpi" not in ldd:
+        return None
+    cmd = [exe]
+    ver = subprocess.run([exe, "--version"], capture_output=True, text=True)
+    if "Open MPI" in ver.stdout + ver.stderr:
+        # root is refused by Open MPI unless explicitly allowed
+        cmd += ["--allow-run-as-root", "--bind-to", "core"]
+    return cmd
+
+
+def run_lammps(input_file: str, variables: dict, workdir: str, log: str = "log.lammps",
+               nprocs: int = 1, quiet: bool = True) -> str:
+    """Run LAMMPS on `input_file` with `-var name value` for each variable;
+    returns the log file's path. Raises with the log tail on failure."""
+    lmp = lammps_binary()
+    cmd = [lmp, "-in", os.path.abspath(input_file), "-log", log, "-nocite"]
+    if quiet:
+        cmd += ["-screen", "none"]
+    for k, v in variables.items():
+        cmd += ["-var", k, (f"{v:.17g}" if isinstance(v, float) else str(v))]
+    if nprocs > 1:
+        pre = mpirun_command()
+        if pre is None:
+            raise RuntimeError("no MPI build of LAMMPS available")
+        cmd = pre + ["-np", str(nprocs)] + cmd
+    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
+               OMP_NUM_THREADS="1")
+    r = subprocess.run(cmd, cwd=workdir, capture_output=True, text=True, env=env)
+    logpath = os.path.join(workdir, log)
+    if r.returncode != 0:
+        tail = ""
+        if os.path.exists(logpath):
+            with open(logpath) as f:
+                tail = "".join(f.readlines()[-30:])
+        raise RuntimeError(f"LAMMPS failed ({r.returncode}): {' '.join(cmd)}\n{tail}\n{r.stdout[-2000:]}\n{r.stderr[-2000:]}")
+    return logpath
+
+
+LOOP_RE = re.compile(r"Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms")
+
+
+def parse_loop_times(logpath: str) -> list[tuple[float, int, int, int]]:
+    """All 'Loop time of X on P procs for K steps with N atoms' lines of a log:
+    [(seconds, procs, steps, atoms), ...]."""
+    with open(logpath) as f:
+        return [(float(a), int(b), int(c), int(d)) for a, b, c, d in LOOP_RE.findall(f.read())]
+
+
+# ---------------------------------------------------------------------------
+# Dumps
+# ---------------------------------------------------------------------------
+
+def read_dump(path: str) -> list[tuple[int, dict[str, np.ndarray]]]:
+    """Parse a LAMMPS text dump (custom or local): list of (timestep, columns)
+    with each column a float array (rows as in the file)."""
+    frames = []
+    with open(path) as f:
+        lines = f.read().splitlines()
+    k = 0
+    while k < len(lines):
+        if not lines[k].startswith("ITEM: TIMESTEP"):
+            k += 1
+            continue
+        step = int(lines[k + 1]); k += 2
+        assert lines[k].startswith("ITEM: NUMBER OF"), lines[k]
+        count = int(lines[k + 1]); k += 2
+        assert lines[k].startswith("ITEM: BOX BOUNDS"); k += 4
+        assert lines[k].startswith("ITEM: ATOMS") or lines[k].startswith("ITEM: ENTRIES"), lines[k]
+        names = lines[k].split()[2:]; k += 1
+        if count:
+            data = np.array([ln.split() for ln in lines[k:k + count]], dtype=float)
+        else:
+            data = np.zeros((0, len(names)))
+        k += count
+        frames.append((step, {nm: data[:, c] for c, nm in enumerate(names)}))
+    return frames
+
+
+# ---------------------------------------------------------------------------
+# Cross-check runs
+# ---------------------------------------------------------------------------
+
+def lammps_crosscheck_run(p: Packing, steps: int, every: int, workdir: str,
+                          skin_factor: float = 0.3) -> list[dict]:
+    """Run in.crosscheck.lmp from packing `p` (fixed walls at p.walls) and
+    return the records in the engine's trajectory layout:
+    [{"step", "position" (N,2), "velocity" (N,2), "angular_velocity" (N,),
+      "contacts": {"i", "j", "normal_force", "tangential_force"}}, ...]
+    with 0-based indices, i < j, touching pairs only."""
+    os.makedirs(workdir, exist_ok=True)
+    write_data_file(p, os.path.join(workdir, "packing.data"))
+    pr = p.params
+    xlo, xhi, ylo, yhi = p.walls
+    variables = dict(data="packing.data", rho=float(pr.get("density", 1.0)),
+                     skin=float(skin_factor * p.radius.max()),
+                     kn=float(pr["kn"]), kt=float(pr["kt"]), gn=float(pr["gamma_n"]),
+                     xgt=float(pr["gamma_t"] / pr["gamma_n"]), mu=float(pr["mu"]),
+                     dt=float(pr["dt"]), steps=steps, every=every, prefix="",
+                     xlo=float(xlo), xhi=float(xhi), ylo=float(ylo), yhi=float(yhi))
+    run_lammps(os.path.join(HERE, "in.crosscheck.lmp"), variables, workdir)
+    atoms = read_dump(os.path.join(workdir, "atoms.dump"))
+    contacts = dict(read_dump(os.path.join(workdir, "contacts.dump")))
+    records = []
+    for step, a in atoms:
+        ids = a["id"].astype(int) - 1
+        assert np.array_equal(ids, np.arange(p.n)), "atom dump not sorted / atoms lost"
+        rec = {"step": step, "time": step * pr["dt"],
+               "position": np.stack([a["x"], a["y"]], 1),
+               "velocity": np.stack([a["vx"], a["vy"]], 1),
+               "angular_velocity": a["omegaz"].copy(),
+               "mass": a["mass"].copy()}
+        c = contacts.get(step)
+        if c is None or len(c.get("c_pid[1]", [])) == 0:
+            rec["contacts"] = {"i": np.zeros(0, int), "j": np.zeros(0, int),
+                               "normal_force": np.zeros(0), "tangential_force": np.zeros(0)}
+        else:
+            i = c["c_pid[1]"].astype(int) - 1
+            j = c["c_pid[2]"].astype(int) - 1
+            dist, fn = c["c_pf[1]"], c["c_pf[2]"]
+            fs = np.stack([c["c_pf[3]"], c["c_pf[4]"]], 1)
+            dx = np.stack([c["c_pf[5]"], c["c_pf[6]"]], 1)       # x_i - x_j
+            # sanity: the two computes list the same pairs in the same order
+            dpos = rec["position"][i] - rec["position"][j]
+            assert np.allclose(dpos, dx, rtol=0, atol=1e-9), "property/local and pair/local disagree"
+            touch = dist < p.radius[i] + p.radius[j]
+            i, j, fn, fs, dx, dist = i[touch], j[touch], fn[touch], fs[touch], dx[touch], dist[touch]
+            # tangential force on i along t = (-n_y, n_x), n = (x_i - x_j)/|.|
+            n = dx / dist[:, None]
+            ft = -n[:, 1] * fs[:, 0] + n[:, 0] * fs[:, 1]
+            # order as i < j (swap: n -> -n, t -> -t, force on j = -force on i
+            # so the signed component along the new t is unchanged)
+            sw = i > j
+            i[sw], j[sw] = j[sw], i[sw].copy()
+            o = np.lexsort((j, i))
+            rec["contacts"] = {"i": i[o], "j": j[o], "normal_force": fn[o], "tangential_force": ft[o]}
+        records.append(rec)
+    return records
