@@ -238,7 +238,7 @@ def mpirun_command() -> list[str] | None:
     ver = subprocess.run([exe, "--version"], capture_output=True, text=True)
     if "Open MPI" in ver.stdout + ver.stderr:
         # root is refused by Open MPI unless explicitly allowed
-        cmd += ["--allow-run-as-root", "--bind-to", "core"]
+        cmd += ["--allow-run-as-root", "--bind-to", "none"]
     return cmd
 
 

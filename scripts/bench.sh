@@ -1,0 +1,158 @@
+#!/usr/bin/env bash
+# Benchmark: the engine (granular-dem, `dem bench`) against LAMMPS
+# (pair_style gran/hooke/history), ns per particle-step, on the SAME packings.
+#
+# Usage (from anywhere in the repository):
+#   scripts/bench.sh [--seconds S] [--repeat R] [--lammps-65536] [--no-65536] [--sizes "1024 4096"]
+#
+# For N = 1024, 4096, 16384 (and 65536 for the engine; --lammps-65536 runs
+# LAMMPS there too):
+#   1. `dem prepare --n N --seed 1` once, cached in out/bench/ (gitignored);
+#   2. `dem bench` at 1 and 2 threads (mu from the file, walls pushed with f0);
+#   3. the same packing as a LAMMPS data file, LAMMPS serial (1 process) and,
+#      when LAMMPS is an MPI build and mpirun exists, 2 MPI ranks; LAMMPS's own
+#      "Loop time of X on P procs for K steps" gives the time
+#      (scripts/lammps/bench_lammps.py, scripts/lammps/in.bench.lmp).
+# Same N, kn, kt, mu, dt, number of steps, neighbour skin (0.3 r_max, the
+# engine's default skin_factor) in both codes. LAMMPS's damping is
+# mass-scaled (F = m_eff gamma v): we pass gamma_engine / <m_eff>, the mean
+# effective mass over the packing's contacts, so the typical damping force is
+# the same (it does not change the cost). LAMMPS's walls are fixed
+# (frictionless fix wall/gran), the engine's move under f0: O(N^0.5) work.
+#
+# Steps: one short calibration run of each code, then K steps so that the
+# fastest configuration takes about S seconds (default 2.5) -- the slowest is
+# then longer; K is capped so that no run exceeds ~12 s. Each measurement is
+# the best of R runs (default 2): the machine is shared, other jobs only ever
+# make a run slower. The load average is printed: figures taken under load
+# are not comparable. Prints figures only, no pass/fail.
+set -euo pipefail
+ROOT="$(cd "$(dirname "$0")/.." && pwd)"
+cd "$ROOT"
+
+SECONDS_TARGET=2.5
+REPEAT=2
+SIZES="1024 4096 16384 65536"
+LAMMPS_65536=0
+while [ $# -gt 0 ]; do
+    case "$1" in
+        --seconds) SECONDS_TARGET="$2"; shift 2 ;;
+        --repeat) REPEAT="$2"; shift 2 ;;
+        --lammps-65536) LAMMPS_65536=1; shift ;;
+        --no-65536) SIZES="${SIZES/ 65536/}"; shift ;;
+        --sizes) SIZES="$2"; shift 2 ;;
+        -h|--help) sed -n 2,30p "$0"; exit 0 ;;
+        *) echo "unknown option $1" >&2; exit 2 ;;
+    esac
+done
+
+OUT="$ROOT/out/bench"
+mkdir -p "$OUT"
+
+# --- tools: LAMMPS (installed from Debian if missing), numpy, the engine
+LMP="$(bash scripts/lammps/ensure_lammps.sh)"
+python3 -c "import numpy" 2>/dev/null || python3 -m pip install -q numpy
+TARGET="${CARGO_TARGET_DIR:-$ROOT/target}"
+DEM="${DEM:-$TARGET/release/dem}"
+if [ -z "${DEM_NO_BUILD:-}" ]; then
+    cargo build --release -q -p granular-dem --bin dem
+fi
+[ -x "$DEM" ] || { echo "no engine binary at $DEM" >&2; exit 1; }
+
+MPI_OK=0
+if command -v mpirun >/dev/null && ldd "$LMP" | grep -q libmpi; then MPI_OK=1; fi
+
+RESULTS="$OUT/results.jsonl"
+: > "$RESULTS"
+echo "LAMMPS: $LMP ($("$LMP" -h | sed -n 's/^Large-scale.* - \(.*\)$/\1/p' | head -1)), MPI ranks: $([ $MPI_OK = 1 ] && echo '1 and 2' || echo '1 only')"
+echo "engine: $DEM;  cores: $(nproc);  load average at start: $(cut -d' ' -f1-3 /proc/loadavg)"
+
+# best_of R cmd...: run cmd R times, keep the JSON line with the smallest "seconds"
+best_of() {
+    local r="$1"; shift
+    local best=""
+    for _ in $(seq "$r"); do
+        local line
+        line="$("$@" | tail -1)"
+        best="$(python3 - "$best" "$line" <<'EOF'
+import json, sys
+a, b = sys.argv[1], sys.argv[2]
+if not a: print(b)
+else: print(a if json.loads(a)["seconds"] <= json.loads(b)["seconds"] else b)
+EOF
+)"
+    done
+    echo "$best"
+}
+
+json_get() { python3 -c "import json,sys; print(json.loads(sys.argv[1])[sys.argv[2]])" "$1" "$2"; }
+
+for N in $SIZES; do
+    PACK="$OUT/packing_n$N.json"
+    if [ ! -f "$PACK" ]; then
+        echo "preparing N=$N (dem prepare, cached in $PACK) ..."
+        "$DEM" prepare --n "$N" --seed 1 --out "$PACK.tmp" && mv "$PACK.tmp" "$PACK"
+    fi
+    RUN_LAMMPS=1
+    if [ "$N" -ge 65536 ] && [ "$LAMMPS_65536" = 0 ]; then RUN_LAMMPS=0; fi
+
+    # --- calibration: ~2e6 particle-steps (a fraction of a second) per code
+    K0=$(( 2000000 / N )); [ "$K0" -lt 20 ] && K0=20
+    E1=$(json_get "$("$DEM" bench --packing "$PACK" --steps "$K0" --threads 1 | tail -1)" seconds)
+    E2=$(json_get "$("$DEM" bench --packing "$PACK" --steps "$K0" --threads 2 | tail -1)" seconds)
+    T="$E1 $E2"
+    if [ "$RUN_LAMMPS" = 1 ]; then
+        L1=$(json_get "$(python3 scripts/lammps/bench_lammps.py --packing "$PACK" --steps "$K0" --procs 1)" seconds)
+        T="$T $L1"
+    fi
+    K=$(python3 - "$K0" "$SECONDS_TARGET" $T <<'EOF'
+import sys
+k0, target = int(sys.argv[1]), float(sys.argv[2])
+t = [max(float(x), 1e-6) for x in sys.argv[3:]]
+k = k0 * target / min(t)              # fastest configuration ~ target seconds
+k = min(k, k0 * 12.0 / max(t))        # no run longer than ~12 s
+print(max(k0, int(k)))
+EOF
+)
+    echo "N=$N: $K steps"
+    for TH in 1 2; do
+        line="$(best_of "$REPEAT" "$DEM" bench --packing "$PACK" --steps "$K" --threads "$TH")"
+        echo "{\"code\":\"engine\",\"par\":$TH,\"run\":$line}" >> "$RESULTS"
+        echo "  engine $TH thread(s): $line"
+    done
+    if [ "$RUN_LAMMPS" = 1 ]; then
+        PROCS="1"; [ "$MPI_OK" = 1 ] && PROCS="1 2"
+        for P in $PROCS; do
+            line="$(best_of "$REPEAT" python3 scripts/lammps/bench_lammps.py --packing "$PACK" --steps "$K" --procs "$P")"
+            echo "{\"code\":\"lammps\",\"par\":$P,\"run\":$line}" >> "$RESULTS"
+            echo "  LAMMPS $P rank(s):   $line"
+        done
+    fi
+done
+
+echo "load average at end: $(cut -d' ' -f1-3 /proc/loadavg)"
+python3 - "$RESULTS" <<'EOF'
+import json, sys
+rows = [json.loads(l) for l in open(sys.argv[1]) if l.strip()]
+by = {}
+for r in rows:
+    by.setdefault(r["run"]["n"], {})[(r["code"], r["par"])] = r["run"]
+def f(x, fmt="{:.1f}"):
+    return fmt.format(x) if x is not None else "-"
+print()
+print("ns per particle-step (lower is better); engine = granular-dem `dem bench`, "
+      "LAMMPS = gran/hooke/history, serial / 2 MPI ranks")
+hdr = f"{'N':>7} {'steps':>7} {'eng 1T':>8} {'eng 2T':>8} {'speedup':>8} {'LMP 1P':>8} {'LMP 2P':>8} {'eng1/LMP1':>10} {'eng2/LMP2':>10}"
+print(hdr); print("-" * len(hdr))
+for n in sorted(by):
+    d = by[n]
+    g = lambda k: d[k]["ns_per_particle_step"] if k in d else None
+    e1, e2, l1, l2 = g(("engine", 1)), g(("engine", 2)), g(("lammps", 1)), g(("lammps", 2))
+    steps = d.get(("engine", 1), d.get(("lammps", 1), {})).get("steps", "-")
+    sp = e1 / e2 if e1 and e2 else None
+    r1 = e1 / l1 if e1 and l1 else None
+    r2 = e2 / l2 if e2 and l2 else None
+    print(f"{n:>7} {steps:>7} {f(e1):>8} {f(e2):>8} {f(sp, '{:.2f}'):>8} {f(l1):>8} {f(l2):>8} "
+          f"{f(r1, '{:.2f}'):>10} {f(r2, '{:.2f}'):>10}")
+print("(speedup = engine 1 thread / 2 threads; ratio < 1: the engine is faster than LAMMPS)")
+EOF
