@@ -588,6 +588,28 @@ fn emit_message(
         m.text
     )
     .unwrap();
+    let fields: Vec<String> = m
+        .fields
+        .iter()
+        .map(|f| format!("({:?}, {:?})", f.name, f.ros_type))
+        .collect();
+    writeln!(
+        out,
+        "        const FIELDS: &'static [(&'static str, &'static str)] = &[{}];",
+        fields.join(", ")
+    )
+    .unwrap();
+    let mut consts = Vec::new();
+    for c in &m.constants {
+        let (_, val) = constant_value(c).map_err(ctx)?;
+        consts.push(format!("({:?}, {:?})", c.name, val));
+    }
+    writeln!(
+        out,
+        "        const CONSTANTS: &'static [(&'static str, &'static str)] = &[{}];",
+        consts.join(", ")
+    )
+    .unwrap();
     writeln!(out, "    }}").unwrap();
     Ok(())
 }

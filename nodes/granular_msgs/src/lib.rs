@@ -48,6 +48,10 @@ pub trait RosMessage: ros2_client::Message + Clone + Default + 'static {
     const NAME: &'static str;
     /// The `.msg` text the type was generated from.
     const DEFINITION: &'static str;
+    /// `(field name, ROS type as written in the .msg)`, in wire order.
+    const FIELDS: &'static [(&'static str, &'static str)];
+    /// `(constant name, value as a Rust literal)`; string values are quoted.
+    const CONSTANTS: &'static [(&'static str, &'static str)];
 
     /// The type name ros2-client needs to create a topic.
     fn type_name() -> MessageTypeName {
