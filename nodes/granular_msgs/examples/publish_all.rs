@@ -192,6 +192,11 @@ fn diagnostics() -> DiagnosticArray {
     }
 }
 
+fn send<M: RosMessage + std::fmt::Debug>(p: &Publisher<M>, m: M) -> Result<(), BoxError> {
+    p.publish(m)
+        .map_err(|e| format!("publish {}: {e:?}", M::NAME).into())
+}
+
 fn say(line: serde_json::Value) {
     let mut out = std::io::stdout().lock();
     writeln!(out, "{line}").ok();
@@ -260,8 +265,9 @@ fn main() -> Result<(), BoxError> {
     }
 
     // Latched: published now, before any subscriber exists.
-    let run_pub: Publisher<RunDescription> = publisher!(RunDescription, "/test/run", qos::latched());
-    run_pub.publish(run_description()).map_err(|e| format!("{e:?}"))?;
+    let run_pub: Publisher<RunDescription> =
+        publisher!(RunDescription, "/test/run", qos::latched());
+    send(&run_pub, run_description())?;
 
     let wc_pub = publisher!(WallCommand, "/test/wall_command", rel);
     let ps_pub = publisher!(ParticleStates, "/test/particles", rel);
@@ -311,14 +317,13 @@ fn main() -> Result<(), BoxError> {
         }
         std::thread::sleep(Duration::from_millis(10));
     }
-    let e = |e: String| -> BoxError { e.into() };
-    wc_pub.publish(wall_command()).map_err(|x| e(format!("{x:?}")))?;
-    ps_pub.publish(particles_small()).map_err(|x| e(format!("{x:?}")))?;
-    c_pub.publish(contacts()).map_err(|x| e(format!("{x:?}")))?;
-    w_pub.publish(walls()).map_err(|x| e(format!("{x:?}")))?;
-    o_pub.publish(observables()).map_err(|x| e(format!("{x:?}")))?;
-    a_pub.publish(alert()).map_err(|x| e(format!("{x:?}")))?;
-    d_pub.publish(diagnostics()).map_err(|x| e(format!("{x:?}")))?;
+    send(&wc_pub, wall_command())?;
+    send(&ps_pub, particles_small())?;
+    send(&c_pub, contacts())?;
+    send(&w_pub, walls())?;
+    send(&o_pub, observables())?;
+    send(&a_pub, alert())?;
+    send(&d_pub, diagnostics())?;
     say(serde_json::json!({"event": "matched", "after_s": start.elapsed().as_secs_f64()}));
 
     // 10 Hz streams until killed or run_for elapsed.
