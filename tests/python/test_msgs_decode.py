@@ -281,7 +281,7 @@ def expected_large(n):
     }
 
 
-SAMPLES = 30
+SAMPLES = int(os.environ.get("GRANULAR_LATENCY_SAMPLES", "30"))
 
 
 def test_large_particle_states_best_effort(ros, processes, cargo_example, record_property):
