@@ -28,7 +28,7 @@ import numpy as np
 
 class RefDEM:
     def __init__(self, packing, overlap_factor=False, lever="radius", skin_factor=0.3,
-                 lammps_setup_quirk=True):
+                 lammps_setup_quirk=True, advance_springs_at_setup=False):
         p = packing
         self.kn = p.params["kn"]; self.kt = p.params["kt"]
         self.gn = p.params["gamma_n"]; self.gt = p.params["gamma_t"]
@@ -39,6 +39,9 @@ class RefDEM:
         self.overlap_factor = overlap_factor
         self.lever = lever
         self.lammps_setup_quirk = lammps_setup_quirk
+        # granular-dem (as of its first version) advances the springs by
+        # v_t dt in its initial force evaluation too; LAMMPS does not.
+        self.advance_springs_at_setup = advance_springs_at_setup
         self.skin = skin_factor * self.r.max()
         self.springs: dict[tuple[int, int], float] = {}
         self.step = 0
@@ -74,7 +77,7 @@ class RefDEM:
         touch = delta > 0
         self.xi[~touch] = 0.0                        # open: spring forgotten
         fn = np.where(touch, np.maximum(0.0, self.kn * delta - self.gn * vn), 0.0)
-        if update:
+        if update or self.advance_springs_at_setup:
             self.xi[touch] += vt[touch] * self.dt
         ft = -self.kt * self.xi - self.gt * vt
         cap = self.mu * fn
