@@ -3,11 +3,19 @@
 # (pair_style gran/hooke/history), ns per particle-step, on the SAME packings.
 #
 # Usage (from anywhere in the repository):
-#   scripts/bench.sh [--seconds S] [--repeat R] [--lammps-65536] [--no-65536] [--sizes "1024 4096"]
+#   scripts/bench.sh [--seconds S] [--repeat R] [--lammps-65536] [--no-65536]
+#                    [--sizes "1024 4096"] [--prepare-max N] [--t-start T]
 #
 # For N = 1024, 4096, 16384 (and 65536 for the engine; --lammps-65536 runs
 # LAMMPS there too):
-#   1. `dem prepare --n N --seed 1` once, cached in out/bench/ (gitignored);
+#   1. the packing, cached in out/bench/ (gitignored): `dem prepare --n N
+#      --seed 1 --t-start T` for N <= PREPARE_MAX (default 1024, T = -5: the
+#      full protocol from t = -50 costs ~N^1.5, hours at 16384); larger N are
+#      k x k tiles of the largest prepared one with lengths scaled by 1/k
+#      (scripts/lammps/tile_packing.py: same box, same stress, same overlaps
+#      relative to the radii, dt and gamma recomputed). --prepare-max N and
+#      --t-start T change that (e.g. --prepare-max 65536 --t-start -50 for the
+#      real protocol at every N, if you have the hours);
 #   2. `dem bench` at 1 and 2 threads (mu from the file, walls pushed with f0);
 #   3. the same packing as a LAMMPS data file, LAMMPS serial (1 process) and,
 #      when LAMMPS is an MPI build and mpirun exists, 2 MPI ranks; LAMMPS's own
@@ -34,6 +42,8 @@ SECONDS_TARGET=2.5
 REPEAT=2
 SIZES="1024 4096 16384 65536"
 LAMMPS_65536=0
+PREPARE_MAX=1024
+T_START=-5
 while [ $# -gt 0 ]; do
     case "$1" in
         --seconds) SECONDS_TARGET="$2"; shift 2 ;;
@@ -41,7 +51,9 @@ while [ $# -gt 0 ]; do
         --lammps-65536) LAMMPS_65536=1; shift ;;
         --no-65536) SIZES="${SIZES/ 65536/}"; shift ;;
         --sizes) SIZES="$2"; shift 2 ;;
-        -h|--help) sed -n 2,30p "$0"; exit 0 ;;
+        --prepare-max) PREPARE_MAX="$2"; shift 2 ;;
+        --t-start) T_START="$2"; shift 2 ;;
+        -h|--help) sed -n 2,40p "$0"; exit 0 ;;
         *) echo "unknown option $1" >&2; exit 2 ;;
     esac
 done
@@ -90,8 +102,27 @@ json_get() { python3 -c "import json,sys; print(json.loads(sys.argv[1])[sys.argv
 for N in $SIZES; do
     PACK="$OUT/packing_n$N.json"
     if [ ! -f "$PACK" ]; then
-        echo "preparing N=$N (dem prepare, cached in $PACK) ..."
-        "$DEM" prepare --n "$N" --seed 1 --out "$PACK.tmp" && mv "$PACK.tmp" "$PACK"
+        if [ "$N" -le "$PREPARE_MAX" ]; then
+            echo "preparing N=$N (dem prepare --t-start $T_START, cached in $PACK) ..."
+            "$DEM" prepare --n "$N" --seed 1 --t-start "$T_START" --threads 2 --out "$PACK.tmp" > "$PACK.prepare.log"
+            mv "$PACK.tmp" "$PACK"
+        else
+            # tile the largest prepared size N0 <= PREPARE_MAX with N = N0 k^2
+            SRC=""; K=""
+            for k in 2 4 8 16 32; do
+                N0=$(( N / (k * k) ))
+                if [ $(( N0 * k * k )) -eq "$N" ] && [ "$N0" -le "$PREPARE_MAX" ] && [ "$N0" -ge 64 ]; then
+                    SRC="$OUT/packing_n$N0.json"; K=$k; break
+                fi
+            done
+            [ -n "$SRC" ] || { echo "cannot tile N=$N from a size <= $PREPARE_MAX" >&2; exit 1; }
+            if [ ! -f "$SRC" ]; then
+                echo "preparing N=$N0 (dem prepare --t-start $T_START) to tile ..."
+                "$DEM" prepare --n "$N0" --seed 1 --t-start "$T_START" --threads 2 --out "$SRC.tmp" > "$SRC.prepare.log"
+                mv "$SRC.tmp" "$SRC"
+            fi
+            python3 scripts/lammps/tile_packing.py "$SRC" "$K" "$PACK"
+        fi
     fi
     RUN_LAMMPS=1
     if [ "$N" -ge 65536 ] && [ "$LAMMPS_65536" = 0 ]; then RUN_LAMMPS=0; fi
