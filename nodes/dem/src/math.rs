@@ -110,3 +110,102 @@ pub fn grain_volume(r: f64) -> f64 {
 pub const INERTIA_FACTOR: f64 = 0.5;
 #[cfg(feature = "dim3")]
 pub const INERTIA_FACTOR: f64 = 0.4;
+
+/// A tangential quantity of a contact (spring stretch, sliding velocity,
+/// tangential force): in 2D its component along t = (-n_y, n_x), which
+/// turns with the contact by itself; in 3D a vector in the tangent plane.
+#[cfg(feature = "dim2")]
+pub type Tangent = f64;
+#[cfg(feature = "dim3")]
+pub type Tangent = nalgebra::Vector3<f64>;
+
+#[cfg(feature = "dim2")]
+pub const fn tangent_zero() -> Tangent {
+    0.0
+}
+#[cfg(feature = "dim3")]
+pub fn tangent_zero() -> Tangent {
+    Tangent::zeros()
+}
+
+#[cfg(feature = "dim2")]
+#[inline(always)]
+pub fn tangent_norm_squared(t: Tangent) -> f64 {
+    t * t
+}
+#[cfg(feature = "dim3")]
+#[inline(always)]
+pub fn tangent_norm_squared(t: Tangent) -> f64 {
+    t.norm_squared()
+}
+
+/// Turn a tangential spring into the tangent plane of the current normal
+/// `n`, keeping its length (in 2D it is stored along t: nothing to do).
+#[cfg(feature = "dim2")]
+#[inline(always)]
+pub fn tangent_rotate(spring: Tangent, _n: &Vector) -> Tangent {
+    spring
+}
+#[cfg(feature = "dim3")]
+#[inline(always)]
+pub fn tangent_rotate(spring: Tangent, n: &Vector) -> Tangent {
+    let len2 = spring.norm_squared();
+    if len2 == 0.0 {
+        return spring;
+    }
+    let s = spring - n * n.dot(&spring);
+    let s2 = s.norm_squared();
+    if s2 > 0.0 {
+        s * (len2 / s2).sqrt()
+    } else {
+        Tangent::zeros()
+    }
+}
+
+/// The tangential part of a relative velocity `v` at normal `n`.
+#[cfg(feature = "dim2")]
+#[inline(always)]
+pub fn tangent_of(v: &Vector, n: &Vector) -> Tangent {
+    n.x * v.y - n.y * v.x
+}
+#[cfg(feature = "dim3")]
+#[inline(always)]
+pub fn tangent_of(v: &Vector, n: &Vector) -> Tangent {
+    v - n * n.dot(v)
+}
+
+/// The tangential quantity as a vector in space.
+#[cfg(feature = "dim2")]
+#[inline(always)]
+pub fn tangent_vector(t: Tangent, n: &Vector) -> Vector {
+    Vector::new(-n.y * t, n.x * t)
+}
+#[cfg(feature = "dim3")]
+#[inline(always)]
+pub fn tangent_vector(t: Tangent, _n: &Vector) -> Vector {
+    t
+}
+
+/// `(r_i w_i + r_j w_j) x n` as a tangential quantity.
+#[cfg(feature = "dim2")]
+#[inline(always)]
+pub fn spin_tangent(spin: AngVector, _n: &Vector) -> Tangent {
+    spin
+}
+#[cfg(feature = "dim3")]
+#[inline(always)]
+pub fn spin_tangent(spin: AngVector, n: &Vector) -> Tangent {
+    spin.cross(n)
+}
+
+/// `n x F_t`, whose negative times a radius is the torque on either grain.
+#[cfg(feature = "dim2")]
+#[inline(always)]
+pub fn tangent_moment(t: Tangent, _n: &Vector) -> AngVector {
+    t
+}
+#[cfg(feature = "dim3")]
+#[inline(always)]
+pub fn tangent_moment(t: Tangent, n: &Vector) -> AngVector {
+    n.cross(&t)
+}

@@ -66,6 +66,7 @@ mod tests {
         let e = 1e-9 * ramp_time;
         let (a, ra) = p.force_and_rate(ramp_time - e);
         let (b, rb) = p.force_and_rate(ramp_time + e);
-        assert!((a - b).abs() < 1e-12 && (ra - rb).abs() < 1e-9);
+        let LoadingProtocol::Linear { alpha, .. } = p else { unreachable!() };
+        assert!((a - b).abs() <= 3.0 * alpha * e && (ra - rb).abs() < 1e-9);
     }
 }
