@@ -189,9 +189,8 @@ pub fn analyze<D: Dimension>(
         ),
         velocities: system.layout().to_full(&v_th),
     };
-    let contributions = system.contact_contributions(&v);
-    let vkv_by_contacts: f64 = contributions.iter().map(|c| c.mechanical).sum();
-    let geometric: f64 = contributions.iter().map(|c| c.geometric).sum();
+    let vkv_by_contacts = system.quadratic_form_by_contacts(&v);
+    let geometric = system.geometric_stiffness(&v);
     let kv = k.apply(&v);
     let vkv = dot(&v, &kv);
     let mut contacts = ContactCounts::default();

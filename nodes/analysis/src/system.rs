@@ -134,7 +134,32 @@ impl ContactBlock {
         out
     }
 
-    /// The entries `(c K S c^T)_{pq}` of this contact, local indices.
+    /// Contribution `(V_n, V_t) K S (V_n, V_t)^T` to `v.k.v`.
+    pub fn mechanical(&self, rel: &[f64; MAX_ROWS]) -> f64 {
+        let mut sum = 0.0;
+        for r in 0..self.rows {
+            for s in 0..self.rows {
+                sum += rel[r] * self.local[r][s] * rel[s];
+            }
+        }
+        sum
+    }
+
+    /// Geometric term [2.53] `(V_t^2 F_n - V_n V_t F_t) / X_ij`; zero at walls.
+    pub fn geometric(&self, rel: &[f64; MAX_ROWS]) -> f64 {
+        let vt = &rel[1..self.rows];
+        self.distance.map_or(0.0, |x| {
+            let vt2: f64 = vt.iter().map(|t| t * t).sum();
+            let vt_ft: f64 = vt
+                .iter()
+                .zip(&self.tangential_force)
+                .map(|(t, f)| t * f)
+                .sum();
+            (vt2 * self.normal_force - rel[0] * vt_ft) / x
+        })
+    }
+
+    /// The entries `(c K S c^T)_{pq}` of this contact, global indices.
     pub fn for_each_entry(&self, mut f: impl FnMut(usize, usize, f64)) {
         for p in 0..self.ndofs {
             for q in 0..self.ndofs {
@@ -417,30 +442,24 @@ impl<'a, D: Dimension> StiffnessSystem<'a, D> {
     /// `(V_t^2 F_n - V_n V_t F_t) / X_ij`, with `V_t` as model.md defines it
     /// (spins included) and `X_ij` the centre distance; flat walls do not
     /// turn the contact normal, so wall contacts give zero.
+    ///
+    /// Note: differentiating `c` in time, where it depends on the positions
+    /// only through `n` and `t`, gives the same expression with the
+    /// translational part `(v_i - v_j) . t` in place of `V_t`. The two differ
+    /// when grains spin (pure rolling has `V_t = 0`). model.md's form is the
+    /// one implemented, as the specification requires.
     pub fn contact_contributions(&self, v: &[f64]) -> Vec<ContactContribution> {
         assert_eq!(v.len(), self.dofs(), "velocity vector has the wrong length");
         self.blocks
             .iter()
             .map(|b| {
                 let rel = b.relative_velocities(v);
-                let mut mechanical = 0.0;
-                for r in 0..b.rows {
-                    for s in 0..b.rows {
-                        mechanical += rel[r] * b.local[r][s] * rel[s];
-                    }
-                }
-                let vt = &rel[1..b.rows];
-                let geometric = b.distance.map_or(0.0, |x| {
-                    let vt2: f64 = vt.iter().map(|t| t * t).sum();
-                    let vt_ft: f64 = vt.iter().zip(&b.tangential_force).map(|(t, f)| t * f).sum();
-                    (vt2 * b.normal_force - rel[0] * vt_ft) / x
-                });
                 ContactContribution {
                     contact: b.contact,
                     normal_velocity: rel[0],
-                    tangential_velocity: vt.to_vec(),
-                    mechanical,
-                    geometric,
+                    tangential_velocity: rel[1..b.rows].to_vec(),
+                    mechanical: b.mechanical(&rel),
+                    geometric: b.geometric(&rel),
                 }
             })
             .collect()
@@ -448,9 +467,19 @@ impl<'a, D: Dimension> StiffnessSystem<'a, D> {
 
     /// `v.k.v` as a sum over contacts (model.md section 7: no assembly needed).
     pub fn quadratic_form_by_contacts(&self, v: &[f64]) -> f64 {
-        self.contact_contributions(v)
+        assert_eq!(v.len(), self.dofs(), "velocity vector has the wrong length");
+        self.blocks
             .iter()
-            .map(|c| c.mechanical)
+            .map(|b| b.mechanical(&b.relative_velocities(v)))
+            .sum()
+    }
+
+    /// `v.(dc/dt).F`, the sum of [2.53] over contacts.
+    pub fn geometric_stiffness(&self, v: &[f64]) -> f64 {
+        assert_eq!(v.len(), self.dofs(), "velocity vector has the wrong length");
+        self.blocks
+            .iter()
+            .map(|b| b.geometric(&b.relative_velocities(v)))
             .sum()
     }
 

@@ -10,15 +10,45 @@ const MU: f64 = 0.25;
 
 fn disk(x: f64, y: f64, r: f64) -> Grain<TwoD> {
     let mass = std::f64::consts::PI * r * r;
-    Grain { position: [x, y], velocity: [0.0; 2], angular_velocity: 0.0, radius: r, mass, inertia: 0.5 * mass * r * r }
+    Grain {
+        position: [x, y],
+        velocity: [0.0; 2],
+        angular_velocity: 0.0,
+        radius: r,
+        mass,
+        inertia: 0.5 * mass * r * r,
+    }
 }
 
 fn wall(axis: usize, inward_sign: f64, position: f64) -> Wall {
-    Wall { axis, inward_sign, position, velocity: 0.0, mass: 0.01, external_force_rate: 0.0 }
+    Wall {
+        axis,
+        inward_sign,
+        position,
+        velocity: 0.0,
+        mass: 0.01,
+        external_force_rate: 0.0,
+    }
 }
 
-fn contact(i: usize, partner: Partner, normal: [f64; 2], status: ContactStatus, tangential_force: f64) -> Contact<TwoD> {
-    Contact { i, partner, normal, status, normal_force: 1.0, tangential_force, kn: KN, kt: KN, mu: MU }
+fn contact(
+    i: usize,
+    partner: Partner,
+    normal: [f64; 2],
+    status: ContactStatus,
+    tangential_force: f64,
+) -> Contact<TwoD> {
+    Contact {
+        i,
+        partner,
+        normal,
+        status,
+        normal_force: 1.0,
+        tangential_force,
+        kn: KN,
+        kt: KN,
+        mu: MU,
+    }
 }
 
 fn closed(i: usize, j: usize, n: [f64; 2]) -> Contact<TwoD> {
@@ -29,8 +59,18 @@ fn on_wall(i: usize, w: usize, n: [f64; 2]) -> Contact<TwoD> {
     contact(i, Partner::Wall(w), n, ContactStatus::Wall, 0.0)
 }
 
-fn network(grains: Vec<Grain<TwoD>>, walls: Vec<Wall>, contacts: Vec<Contact<TwoD>>) -> ContactNetwork2 {
-    ContactNetwork2 { time: 0.0, grains, walls, contacts, accelerations: None }
+fn network(
+    grains: Vec<Grain<TwoD>>,
+    walls: Vec<Wall>,
+    contacts: Vec<Contact<TwoD>>,
+) -> ContactNetwork2 {
+    ContactNetwork2 {
+        time: 0.0,
+        grains,
+        walls,
+        contacts,
+        accelerations: None,
+    }
 }
 
 fn close(a: f64, b: f64, tol: f64) -> bool {
@@ -42,7 +82,10 @@ fn norm(v: &[f64]) -> f64 {
 }
 
 fn max_diff(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
 }
 
 /// Two disks stacked between a bottom (wall 0) and a top wall (wall 1), both
@@ -55,7 +98,11 @@ fn two_disks(alpha: f64) -> ContactNetwork2 {
     network(
         vec![disk(1.0, 1.0, 1.0), disk(1.0, 3.0, 1.0)],
         walls,
-        vec![on_wall(0, 0, [0.0, -1.0]), closed(0, 1, [0.0, 1.0]), on_wall(1, 1, [0.0, 1.0])],
+        vec![
+            on_wall(0, 0, [0.0, -1.0]),
+            closed(0, 1, [0.0, 1.0]),
+            on_wall(1, 1, [0.0, 1.0]),
+        ],
     )
 }
 
@@ -73,12 +120,23 @@ fn two_disks_between_walls_threshold_response() {
     let v = &report.threshold.velocities;
     let expected = [0.0, a / 2.0, 0.0, 0.0, -a / 2.0, 0.0, 1.5 * a, 1.5 * a];
     assert!(max_diff(v, &expected) < 1e-12 * a.max(1.0), "{v:?}");
-    assert!(close(report.threshold.stiffness.unwrap(), 3.0 * KN / 5.0, 1e-9));
+    assert!(close(
+        report.threshold.stiffness.unwrap(),
+        3.0 * KN / 5.0,
+        1e-9
+    ));
     assert!(report.threshold.residual.unwrap() < 1e-10);
     // Trivial: both translations, and the rigid rotation (the frictionless
     // walls do not hold the stack's orientation). Left: counter-rotation.
     let kernel = report.kernel.unwrap();
-    assert_eq!((kernel.dimension, kernel.trivial_dimension, kernel.null_modes.len()), (4, 3, 1));
+    assert_eq!(
+        (
+            kernel.dimension,
+            kernel.trivial_dimension,
+            kernel.null_modes.len()
+        ),
+        (4, 3, 1)
+    );
     let counter = [0.0, 0.0, 1.0, 0.0, 0.0, -1.0, 0.0, 0.0];
     assert!(overlap(&kernel.null_modes[0].velocities, &counter).unwrap() > 1.0 - 1e-9);
 }
@@ -93,9 +151,17 @@ fn micro_stiffness_and_response_error_with_threshold_velocities() {
     net.walls[0].velocity = 1.5 * a;
     net.walls[1].velocity = 1.5 * a;
     let report = analyze(&net, &AnalysisConfig::default()).unwrap();
-    assert!(close(report.k_micro.unwrap(), KN * (2.0f64 / 5.0).sqrt(), 1e-12));
+    assert!(close(
+        report.k_micro.unwrap(),
+        KN * (2.0f64 / 5.0).sqrt(),
+        1e-12
+    ));
     assert!(report.response_error.unwrap() < 1e-12);
-    assert!(close(report.scalar_stiffness.unwrap(), 3.0 * KN / 5.0, 1e-12));
+    assert!(close(
+        report.scalar_stiffness.unwrap(),
+        3.0 * KN / 5.0,
+        1e-12
+    ));
     // k v = df_ext/dt: load and mechanical terms cancel; no tangential motion.
     let eb = report.energy_balance;
     assert!(close(eb.load, 3.0 * alpha * a, 1e-12));
@@ -111,10 +177,20 @@ fn micro_stiffness_and_response_error_with_threshold_velocities() {
 /// Four unit disks at the corners of a 2x2 square in a 4x4 box, each touching
 /// two neighbours and two walls. Walls: left, right, bottom, top.
 fn four_disks() -> ContactNetwork2 {
-    let mut walls = vec![wall(0, 1.0, 0.0), wall(0, -1.0, 4.0), wall(1, 1.0, 0.0), wall(1, -1.0, 4.0)];
+    let mut walls = vec![
+        wall(0, 1.0, 0.0),
+        wall(0, -1.0, 4.0),
+        wall(1, 1.0, 0.0),
+        wall(1, -1.0, 4.0),
+    ];
     walls[2].external_force_rate = 1.0;
     walls[3].external_force_rate = 1.0;
-    let mut grains = vec![disk(1.0, 1.0, 1.0), disk(3.0, 1.0, 1.0), disk(3.0, 3.0, 1.0), disk(1.0, 3.0, 1.0)];
+    let mut grains = vec![
+        disk(1.0, 1.0, 1.0),
+        disk(3.0, 1.0, 1.0),
+        disk(3.0, 3.0, 1.0),
+        disk(1.0, 3.0, 1.0),
+    ];
     // Uniform compression in y as the motion.
     for g in &mut grains {
         g.velocity = [0.0, 2.0 - g.position[1]];
@@ -159,7 +235,11 @@ fn four_disks_counter_rotation_is_a_harmless_null_mode() {
         &report,
         1.0,
         1,
-        Some(&NullModeChange { previous_dimension: 0, dimension: 1, new_modes: kernel.null_modes.clone() }),
+        Some(&NullModeChange {
+            previous_dimension: 0,
+            dimension: 1,
+            new_modes: kernel.null_modes.clone(),
+        }),
     );
     assert_eq!(sample.destabilization(0.9), None);
 }
@@ -168,12 +248,21 @@ fn four_disks_counter_rotation_is_a_harmless_null_mode() {
 /// the left (1) and right (2) walls, C on top touching the top wall (3).
 fn triangle(status_ab: ContactStatus) -> ContactNetwork2 {
     let h = 3f64.sqrt();
-    let walls = vec![wall(1, 1.0, 0.0), wall(0, 1.0, 0.0), wall(0, -1.0, 4.0), wall(1, -1.0, 2.0 + h)];
+    let walls = vec![
+        wall(1, 1.0, 0.0),
+        wall(0, 1.0, 0.0),
+        wall(0, -1.0, 4.0),
+        wall(1, -1.0, 2.0 + h),
+    ];
     let mut ab = closed(0, 1, [1.0, 0.0]);
     ab.status = status_ab;
     ab.tangential_force = MU;
     network(
-        vec![disk(1.0, 1.0, 1.0), disk(3.0, 1.0, 1.0), disk(2.0, 1.0 + h, 1.0)],
+        vec![
+            disk(1.0, 1.0, 1.0),
+            disk(3.0, 1.0, 1.0),
+            disk(2.0, 1.0 + h, 1.0),
+        ],
         walls,
         vec![
             ab,
@@ -199,11 +288,22 @@ fn non_sliding_triangle_has_no_nontrivial_null_mode() {
     let zero = vec![0.0; 13];
     let first = tracker.observe(&kernel, &zero, &zero);
     assert!(first.new_modes.is_empty());
-    let sliding = analyze(&triangle(ContactStatus::Sliding), &AnalysisConfig::default()).unwrap();
+    let sliding = analyze(
+        &triangle(ContactStatus::Sliding),
+        &AnalysisConfig::default(),
+    )
+    .unwrap();
     let kernel = sliding.kernel.unwrap();
     assert_eq!(kernel.null_modes.len(), 1);
     let change = tracker.observe(&kernel, &zero, &zero);
-    assert_eq!((change.previous_dimension, change.dimension, change.new_modes.len()), (0, 1, 1));
+    assert_eq!(
+        (
+            change.previous_dimension,
+            change.dimension,
+            change.new_modes.len()
+        ),
+        (0, 1, 1)
+    );
     // Nothing new the next time.
     assert!(tracker.observe(&kernel, &zero, &zero).new_modes.is_empty());
 }
@@ -212,12 +312,30 @@ fn non_sliding_triangle_has_no_nontrivial_null_mode() {
 fn free_triangle_rotation_is_trivial() {
     let h = 3f64.sqrt();
     let net = network(
-        vec![disk(1.0, 1.0, 1.0), disk(3.0, 1.0, 1.0), disk(2.0, 1.0 + h, 1.0)],
+        vec![
+            disk(1.0, 1.0, 1.0),
+            disk(3.0, 1.0, 1.0),
+            disk(2.0, 1.0 + h, 1.0),
+        ],
         vec![],
-        vec![closed(0, 1, [1.0, 0.0]), closed(0, 2, [0.5, h / 2.0]), closed(1, 2, [-0.5, h / 2.0])],
+        vec![
+            closed(0, 1, [1.0, 0.0]),
+            closed(0, 2, [0.5, h / 2.0]),
+            closed(1, 2, [-0.5, h / 2.0]),
+        ],
     );
-    let kernel = analyze(&net, &AnalysisConfig::default()).unwrap().kernel.unwrap();
-    assert_eq!((kernel.dimension, kernel.trivial_dimension, kernel.null_modes.len()), (3, 3, 0));
+    let kernel = analyze(&net, &AnalysisConfig::default())
+        .unwrap()
+        .kernel
+        .unwrap();
+    assert_eq!(
+        (
+            kernel.dimension,
+            kernel.trivial_dimension,
+            kernel.null_modes.len()
+        ),
+        (3, 3, 0)
+    );
 }
 
 /// Two disks with a sliding contact (F_t = +mu F_n), each held by a side wall.
@@ -246,14 +364,24 @@ fn sliding_contact_contribution_changes_sign_at_v_t_equal_v_n_over_mu() {
         let contributions = system.contact_contributions(&v);
         let c = &contributions[0];
         assert_eq!(c.contact, 0);
-        assert!(close(c.normal_velocity, -0.1, 1e-12) && close(c.tangential_velocity[0], v_t, 1e-12));
+        assert!(
+            close(c.normal_velocity, -0.1, 1e-12) && close(c.tangential_velocity[0], v_t, 1e-12)
+        );
         let expected = KN * (0.01 + MU * -0.1 * v_t);
         assert!(close(c.mechanical, expected, 1e-12));
         assert_eq!(c.mechanical < 0.0, negative, "V_t = {v_t}");
         // The assembled k, dense and sparse, gives the same v.k.v.
         let total = system.quadratic_form_by_contacts(&v);
-        assert!(close(StiffnessMatrix::Dense(system.assemble_dense()).quadratic_form(&v), total, 1e-12));
-        assert!(close(StiffnessMatrix::Sparse(system.assemble_sparse()).quadratic_form(&v), total, 1e-12));
+        assert!(close(
+            StiffnessMatrix::Dense(system.assemble_dense()).quadratic_form(&v),
+            total,
+            1e-12
+        ));
+        assert!(close(
+            StiffnessMatrix::Sparse(system.assemble_sparse()).quadratic_form(&v),
+            total,
+            1e-12
+        ));
     }
 }
 
@@ -272,10 +400,15 @@ fn geometric_stiffness_per_contact() {
 #[test]
 fn force_imbalance_term() {
     let mut net = sliding_pair(0.0, 0.0);
-    net.accelerations = Some(Accelerations { grains: vec![([1.0, 2.0], 3.0), ([0.0; 2], 0.0)], walls: vec![0.0, 4.0] });
+    net.accelerations = Some(Accelerations {
+        grains: vec![([1.0, 2.0], 3.0), ([0.0; 2], 0.0)],
+        walls: vec![0.0, 4.0],
+    });
     let g = &net.grains[0];
     let expected = g.mass * 5.0 + g.inertia * 9.0 + 0.01 * 16.0;
-    let eb = analyze(&net, &AnalysisConfig::default()).unwrap().energy_balance;
+    let eb = analyze(&net, &AnalysisConfig::default())
+        .unwrap()
+        .energy_balance;
     assert!(close(eb.force_imbalance.unwrap(), expected, 1e-12));
     assert!(close(eb.second_derivative().unwrap(), expected, 1e-12));
 }
@@ -303,14 +436,19 @@ fn threshold_response_reproduces_the_load_on_the_range_of_k() {
     let svd = SingularDecomposition::new(&k).unwrap();
     let cut = AnalysisConfig::default().singular_value_cut;
     // A load on every dof, so that part of it lies outside the range.
-    let f: Vec<f64> = (0..system.dofs()).map(|i| ((i * 7919) % 13) as f64 - 6.0).collect();
+    let f: Vec<f64> = (0..system.dofs())
+        .map(|i| ((i * 7919) % 13) as f64 - 6.0)
+        .collect();
     let k = StiffnessMatrix::Dense(k);
     let (v_th, method) = threshold_velocity(&k, Some(&svd), &f, cut, 1e-7).unwrap();
     assert_eq!(method, ThresholdMethod::PseudoInverse { relative_cut: cut });
     let kv = k.apply(&v_th);
     let projected = svd.range_projection(&f, cut);
     assert!(max_diff(&kv, &projected) < 1e-9 * norm(&f));
-    assert!(max_diff(&kv, &f) > 1e-3 * norm(&f), "the load should not be in the range");
+    assert!(
+        max_diff(&kv, &f) > 1e-3 * norm(&f),
+        "the load should not be in the range"
+    );
     // The wall load of the snapshot itself is in the range.
     let report = analyze(&net, &AnalysisConfig::default()).unwrap();
     assert!(report.threshold.residual.unwrap() < 1e-9);
@@ -319,8 +457,14 @@ fn threshold_response_reproduces_the_load_on_the_range_of_k() {
 #[test]
 fn dense_and_sparse_paths_agree_on_a_medium_network() {
     let net = lattice::jittered_triangular(20, 15, 0.2, 11);
-    let dense_cfg = AnalysisConfig { dense_max_dofs: usize::MAX, ..AnalysisConfig::default() };
-    let sparse_cfg = AnalysisConfig { dense_max_dofs: 0, ..AnalysisConfig::default() };
+    let dense_cfg = AnalysisConfig {
+        dense_max_dofs: usize::MAX,
+        ..AnalysisConfig::default()
+    };
+    let sparse_cfg = AnalysisConfig {
+        dense_max_dofs: 0,
+        ..AnalysisConfig::default()
+    };
     let dense = analyze(&net, &dense_cfg).unwrap();
     let sparse = analyze(&net, &sparse_cfg).unwrap();
     assert_eq!(dense.representation, Representation::Dense);
@@ -331,12 +475,23 @@ fn dense_and_sparse_paths_agree_on_a_medium_network() {
     assert_eq!((kernel.trivial_dimension, kernel.null_modes.len()), (2, 0));
     assert!(close(dense.vkv, sparse.vkv, 1e-12));
     let (a, b) = (&dense.threshold.velocities, &sparse.threshold.velocities);
-    assert!(max_diff(a, b) < 1e-6 * norm(a), "{} vs {}", norm(a), max_diff(a, b));
-    assert!(close(dense.threshold.stiffness.unwrap(), sparse.threshold.stiffness.unwrap(), 1e-6));
+    assert!(
+        max_diff(a, b) < 1e-6 * norm(a),
+        "{} vs {}",
+        norm(a),
+        max_diff(a, b)
+    );
+    assert!(close(
+        dense.threshold.stiffness.unwrap(),
+        sparse.threshold.stiffness.unwrap(),
+        1e-6
+    ));
     assert!(sparse.threshold.residual.unwrap() < 1e-6);
     // Matrix-vector products agree too.
     let system = StiffnessSystem::new(&net, RattlerRule::default()).unwrap();
-    let x: Vec<f64> = (0..system.dofs()).map(|i| (i as f64 * 0.37).sin()).collect();
+    let x: Vec<f64> = (0..system.dofs())
+        .map(|i| (i as f64 * 0.37).sin())
+        .collect();
     let kd = StiffnessMatrix::Dense(system.assemble_dense()).apply(&x);
     let ks = StiffnessMatrix::Sparse(system.assemble_sparse()).apply(&x);
     assert!(max_diff(&kd, &ks) < 1e-10 * norm(&kd));
@@ -344,7 +499,11 @@ fn dense_and_sparse_paths_agree_on_a_medium_network() {
 
 #[test]
 fn hyperstatic_number_of_small_cases() {
-    let h = |net: &ContactNetwork2| StiffnessSystem::new(net, RattlerRule::default()).unwrap().hyperstatic_number();
+    let h = |net: &ContactNetwork2| {
+        StiffnessSystem::new(net, RattlerRule::default())
+            .unwrap()
+            .hyperstatic_number()
+    };
     assert_eq!(h(&two_disks(1.0)), 0);
     // 3 closed (6) + 5 wall contacts - (9 - 2).
     assert_eq!(h(&triangle(ContactStatus::Closed)), 4);
@@ -371,10 +530,18 @@ fn hyperstatic_number_of_small_cases() {
 fn invalid_networks_are_rejected() {
     let mut net = two_disks(1.0);
     net.contacts[1].status = ContactStatus::Wall;
-    assert_eq!(analyze(&net, &AnalysisConfig::default()).unwrap_err(), AnalysisError::Network(NetworkError::StatusMismatch { contact: 1 }));
+    assert_eq!(
+        analyze(&net, &AnalysisConfig::default()).unwrap_err(),
+        AnalysisError::Network(NetworkError::StatusMismatch { contact: 1 })
+    );
     let mut net = two_disks(1.0);
     net.contacts[1].normal = [0.0, 2.0];
-    assert!(matches!(analyze(&net, &AnalysisConfig::default()), Err(AnalysisError::Network(NetworkError::NotUnitNormal { contact: 1 }))));
+    assert!(matches!(
+        analyze(&net, &AnalysisConfig::default()),
+        Err(AnalysisError::Network(NetworkError::NotUnitNormal {
+            contact: 1
+        }))
+    ));
 }
 
 #[test]
@@ -384,7 +551,8 @@ fn report_round_trips_through_json() {
     let back: StiffnessReport = serde_json::from_str(&json).unwrap();
     assert_eq!(back, report);
     let net = four_disks();
-    let back: ContactNetwork2 = serde_json::from_str(&serde_json::to_string(&net).unwrap()).unwrap();
+    let back: ContactNetwork2 =
+        serde_json::from_str(&serde_json::to_string(&net).unwrap()).unwrap();
     assert_eq!(back, net);
 }
 

@@ -51,7 +51,10 @@ pub fn jittered_triangular(nx: usize, ny: usize, sliding: f64, seed: u64) -> Con
             let s = if rng.gen_bool(0.5) { 1.0 } else { -1.0 };
             (ContactStatus::Sliding, s * MU * normal_force)
         } else {
-            (ContactStatus::Closed, rng.gen_range(-0.9..0.9) * MU * normal_force)
+            (
+                ContactStatus::Closed,
+                rng.gen_range(-0.9..0.9) * MU * normal_force,
+            )
         };
         contacts.push(Contact {
             i,
@@ -71,7 +74,11 @@ pub fn jittered_triangular(nx: usize, ny: usize, sliding: f64, seed: u64) -> Con
                 particle(index(i, j), index(i + 1, j), &mut rng);
             }
             if j + 1 < ny {
-                let (left, right) = if j % 2 == 0 { (i.checked_sub(1), i) } else { (Some(i), i + 1) };
+                let (left, right) = if j % 2 == 0 {
+                    (i.checked_sub(1), i)
+                } else {
+                    (Some(i), i + 1)
+                };
                 if let Some(l) = left {
                     particle(index(i, j), index(l, j + 1), &mut rng);
                 }
@@ -105,9 +112,28 @@ pub fn jittered_triangular(nx: usize, ny: usize, sliding: f64, seed: u64) -> Con
         wall_contact(index(i, 0), 2, [0.0, -1.0], &mut rng);
         wall_contact(index(i, ny - 1), 3, [0.0, 1.0], &mut rng);
     }
-    ContactNetwork2 { time: 0.0, grains, walls, contacts, accelerations: None }
+    ContactNetwork2 {
+        time: 0.0,
+        grains,
+        walls,
+        contacts,
+        accelerations: None,
+    }
 }
 
-fn wall(axis: usize, inward_sign: f64, position: f64, external_force_rate: f64, rng: &mut ChaCha8Rng) -> Wall {
-    Wall { axis, inward_sign, position, velocity: rng.gen_range(-1e-3..1e-3), mass: 0.01, external_force_rate }
+fn wall(
+    axis: usize,
+    inward_sign: f64,
+    position: f64,
+    external_force_rate: f64,
+    rng: &mut ChaCha8Rng,
+) -> Wall {
+    Wall {
+        axis,
+        inward_sign,
+        position,
+        velocity: rng.gen_range(-1e-3..1e-3),
+        mass: 0.01,
+        external_force_rate,
+    }
 }

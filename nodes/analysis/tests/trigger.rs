@@ -1,0 +1,137 @@
+//! Trigger classification and growth rate on synthetic time series.
+
+use granular_analysis::*;
+
+/// Samples every 0.05 from t = 0 to 8: E_kin quiescent at 1e-8, a status
+/// change at each time in `changes` with the given state, exponential rise
+/// `exp(beta (t - rise))` after `rise` up to t = 7, then decay.
+fn series(
+    changes: &[(f64, Option<f64>, f64)],
+    rise: f64,
+    beta: f64,
+    oscillation: Option<(f64, f64)>,
+) -> Vec<TriggerSample> {
+    (0..=160)
+        .map(|i| {
+            let t = i as f64 * 0.05;
+            let mut e = 1e-8;
+            if let Some((from, to)) = oscillation {
+                if t > from && t < to {
+                    e *= 6.0 + 3.0 * (20.0 * t).sin();
+                }
+            }
+            if t > rise {
+                e = e.max(
+                    1e-8 * (beta * (t.min(7.0) - rise)).exp()
+                        * if t > 7.0 { (-(t - 7.0)).exp() } else { 1.0 },
+                );
+            }
+            let change = changes.iter().find(|(tc, _, _)| (tc - t).abs() < 1e-9);
+            TriggerSample {
+                time: t,
+                kinetic_energy: e,
+                status_changes: change.map_or(0, |_| 1),
+                threshold_stiffness: Some(change.map_or(100.0, |c| c.2)),
+                total_stiffness: 100.0,
+                new_null_mode_overlap: change.and_then(|c| c.1),
+            }
+        })
+        .collect()
+}
+
+#[test]
+fn negative_threshold_stiffness_is_an_instability_and_beta_is_fitted() {
+    let s = series(&[(2.0, None, 50.0), (5.0, None, -3.0)], 5.0, 3.0, None);
+    let c = classify_trigger(&s, &TriggerCriteria::default()).unwrap();
+    assert_eq!(c.kind, TriggerKind::Instability);
+    assert_eq!(c.destabilization, Destabilization::NegativeStiffness);
+    assert!((c.trigger_time - 5.0).abs() < 1e-9);
+    assert_eq!(c.destabilizing_index, c.trigger_index);
+    let beta = c.growth_rate.unwrap();
+    assert!((beta - 3.0).abs() < 1e-6, "beta = {beta}");
+}
+
+#[test]
+fn aligned_new_null_mode_is_a_null_mode_trigger() {
+    let s = series(&[(5.0, Some(0.97), 50.0)], 5.0, 5.0, None);
+    let c = classify_trigger(&s, &TriggerCriteria::default()).unwrap();
+    assert_eq!(c.kind, TriggerKind::NullMode);
+    assert!((c.growth_rate.unwrap() - 5.0).abs() < 1e-6);
+    // A slow rise that does not reach 10 E_kin(t_trigger) within one time
+    // unit leaves nothing to fit.
+    let s = series(&[(5.0, Some(0.97), 50.0)], 5.0, 2.0, None);
+    assert_eq!(
+        classify_trigger(&s, &TriggerCriteria::default())
+            .unwrap()
+            .growth_rate,
+        None
+    );
+}
+
+#[test]
+fn stable_change_then_unstable_one_is_ambushed() {
+    let s = series(
+        &[(4.0, None, 50.0), (5.0, None, -1.0)],
+        5.0,
+        4.0,
+        Some((4.0, 5.2)),
+    );
+    let c = classify_trigger(&s, &TriggerCriteria::default()).unwrap();
+    assert_eq!(c.kind, TriggerKind::Ambushed);
+    assert!((c.trigger_time - 4.0).abs() < 1e-9);
+    assert!((s[c.destabilizing_index].time - 5.0).abs() < 1e-9);
+    assert_eq!(c.destabilization, Destabilization::NegativeStiffness);
+}
+
+#[test]
+fn misaligned_null_mode_triggers_nothing() {
+    let s = series(&[(5.0, Some(0.1), 50.0)], 5.0, 2.0, None);
+    assert_eq!(classify_trigger(&s, &TriggerCriteria::default()), None);
+}
+
+#[test]
+fn growth_window_ends_one_time_unit_after_the_trigger() {
+    // Rate 2 for one time unit after the trigger, then 6: only the first counts.
+    let s: Vec<TriggerSample> = (0..=100)
+        .map(|i| {
+            let t = i as f64 * 0.02;
+            let e = if t < 1.0 {
+                1.0
+            } else if t < 2.0 {
+                (2.0 * (t - 1.0)).exp()
+            } else {
+                (2.0f64 + 6.0 * (t - 2.0)).exp()
+            };
+            TriggerSample {
+                time: t,
+                kinetic_energy: e,
+                status_changes: 0,
+                threshold_stiffness: None,
+                total_stiffness: 1.0,
+                new_null_mode_overlap: None,
+            }
+        })
+        .collect();
+    let criteria = TriggerCriteria {
+        growth_start_factor: 2.0,
+        ..TriggerCriteria::default()
+    };
+    let beta = growth_rate(&s, 50, &criteria).unwrap();
+    assert!((beta - 2.0).abs() < 1e-6, "beta = {beta}");
+}
+
+#[test]
+fn macro_stiffness_from_two_observations() {
+    let a = MacroObservation {
+        time: 1.0,
+        deviatoric_stress: 0.5,
+        deviatoric_strain: 0.01,
+    };
+    let b = MacroObservation {
+        time: 2.0,
+        deviatoric_stress: 0.7,
+        deviatoric_strain: 0.02,
+    };
+    assert!((macro_stiffness(&a, &b).unwrap() - 20.0).abs() < 1e-9);
+    assert_eq!(macro_stiffness(&a, &a), None);
+}
