@@ -47,7 +47,7 @@ Tolerances (why): the engine and LAMMPS do not compute the same law exactly.
   long chaotic run; they do jump where a contact changes status (opens, starts
   or stops sliding) a step earlier in one code than in the other. Hence every
   difference is measured against eps times its natural scale, with a
-  safety factor K (default 20, --k-tol):
+  safety factor K (default 10, --k-tol):
     positions    max|dx|   <= K eps max|x(t) - x(0)|  (+ 1e-9 r_min rounding)
     velocities   max|dv|   <= K eps max|v|
     KE           |dKE|     <= K eps max KE
@@ -59,8 +59,22 @@ Tolerances (why): the engine and LAMMPS do not compute the same law exactly.
     contacts     a pair present in one code only, or with another status,
                  must be borderline: overlap or |F_t|/(mu F_n) - 1 within the
                  same tolerances; any other mismatch is a failure.
-  A real bug (a wrong sign, a missing factor 2, a different damping) gives
-  differences ~1 in these units, well above K eps ~ 2e-2.
+  Choice of K: on the N=256 packing the engine/LAMMPS differences reach at
+  most ~4 eps (velocities; positions ~1e-2 eps of the motion), and the same
+  ~4 eps when the numpy reference runs each of (a), (b) and the t=0
+  convention (d) below separately; K = 10 leaves a factor ~2.5 for other
+  packings and seeds, and still fails a 5 % error in gamma_n, kt or mu or a
+  10 % error in gamma_t (checked by running the reference with such errors
+  against LAMMPS). A real bug (a wrong sign, a missing factor 2, a missing
+  term) gives differences ~1 in these units.
+  (d) t = 0: the initial force evaluation is a convention of each code
+      (LAMMPS's set-up does not advance the springs and zeroes F_t where
+      -gamma_t v_t exceeds mu F_n with a zero spring; the engine advances the
+      springs by v_t dt and caps). It matters only with non-zero initial
+      velocities (--perturb): its relative size is kt dt/gamma_t ~ 1e-2 on
+      the damping part of F_t during the first step. The forces at step 0 are
+      therefore not compared. --squeeze starts from rest instead (walls moved
+      inward), without this effect.
 """
 
 from __future__ import annotations
@@ -207,7 +221,7 @@ def status(fn, ft, mu, tol=1e-9):
 
 
 def compare(p: L.Packing, A: list[dict], B: list[dict], names=("engine", "LAMMPS"),
-            k_tol: float = 20.0, eps: float | None = None, verbose=True,
+            k_tol: float = 10.0, eps: float | None = None, verbose=True,
             skip_forces_at: tuple = ()) -> dict:
     """Compare two runs record by record. Returns a summary dict with the
     normalized maxima and `ok`. Contact forces and status are not compared at
@@ -389,7 +403,10 @@ def main():
     ap.add_argument("--perturb", type=float, default=0.02,
                     help="amplitude of the random velocity perturbation (0: none)")
     ap.add_argument("--perturb-seed", type=int, default=7)
-    ap.add_argument("--k-tol", type=float, default=20.0, help="safety factor K of the tolerances")
+    ap.add_argument("--squeeze", type=float, default=0.0,
+                    help="move every (fixed) wall inward by this many r_min at t=0: a "
+                         "pressure wave from rest, without velocity perturbation")
+    ap.add_argument("--k-tol", type=float, default=10.0, help="safety factor K of the tolerances")
     ap.add_argument("--dem", help="path of the dem binary (default: build it)")
     ap.add_argument("--workdir", default=os.path.join(ROOT, "out", "crosscheck"))
     ap.add_argument("--self-test", action="store_true",
@@ -417,6 +434,8 @@ def main():
         base = L.load_packing(path)
     p = perturbed(base, a.perturb, a.perturb_seed) if a.perturb > 0 else base
     p.params["mu"] = a.mu
+    if a.squeeze:
+        p.walls = p.walls + np.array([1, -1, 1, -1]) * a.squeeze * p.radius.min()
     run_path = os.path.join(a.workdir, "run_packing.json")
     L.save_packing(p, run_path)
     print(f"packing: N={p.n}, walls={np.round(p.walls, 5).tolist()}, dt={p.params['dt']:.4g}, "
@@ -459,23 +478,22 @@ def main():
                                           lammps_setup_quirk=False, advance_springs_at_setup=adv)
             print("\n[2] engine vs the numpy reference with model.md's kinematics (information): "
                   f"springs {'advanced' if adv else 'not advanced'} in the initial force evaluation")
-            r2 = compare(p, eng, ref_model, names=("engine", "reference(model.md)"), k_tol=1.0, eps=1e-9,
+            # rounding differences grow in a long run: agreement to 1e-6 of the
+            # scales is "the same law"; a law difference gives ~eps ~ 1e-3
+            r2 = compare(p, eng, ref_model, names=("engine", "reference(model.md)"), k_tol=1.0, eps=1e-6,
                          verbose=False)
             rw = r2["rows"]
             print(f"  max dx/r_min={max(x['dx'] for x in rw):.2e}  max dv={max(x['dv'] for x in rw):.2e}  "
                   f"max dFn/<Fn>={max(x['dfn'] for x in rw):.2e}  max dFt/<Fn>={max(x['dft'] for x in rw):.2e}  "
                   f"status mismatches={r2['bad_status'] + r2['borderline']}"
-                  f"  => {'engine = model.md law to rounding' if r2['ok'] else 'differs'}")
+                  f"  => {'engine = model.md law (to rounding)' if r2['ok'] else 'differs'}")
             if r2["ok"]:
                 break
 
     print("\n[3] engine vs LAMMPS")
     # Step 0 forces are not compared: the initial force evaluation is a
-    # convention of each code (LAMMPS's set-up does not advance the springs and
-    # zeroes F_t where -gamma_t v_t exceeds mu F_n with a zero spring; the engine
-    # advances the springs by v_t dt and caps). Its effect on the first half
-    # kick, ~dt/2 mu F_n/m, and on the springs, ~kt v_t dt, is ~1e-3 relative,
-    # inside the tolerances, and the trajectories are compared from step 0.
+    # convention of each code, see (d) in the docstring; the trajectories are
+    # compared from step 0.
     res = compare(p, eng, lam, names=("engine", "LAMMPS"), k_tol=a.k_tol, skip_forces_at=(0,))
     sys.exit(0 if res["ok"] else 1)
 
