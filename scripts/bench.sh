@@ -63,7 +63,7 @@ mkdir -p "$OUT"
 
 # --- tools: LAMMPS (installed from Debian if missing), numpy, the engine
 LMP="$(bash scripts/lammps/ensure_lammps.sh)"
-python3 -c "import numpy" 2>/dev/null || python3 -m pip install -q numpy
+python3 -c "import numpy" 2>/dev/null || python3 -m pip install -q numpy || apt-get install -y -qq python3-numpy
 TARGET="${CARGO_TARGET_DIR:-$ROOT/target}"
 DEM="${DEM:-$TARGET/release/dem}"
 if [ -z "${DEM_NO_BUILD:-}" ]; then

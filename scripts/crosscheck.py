@@ -92,7 +92,9 @@ sys.path.insert(0, os.path.join(ROOT, "scripts", "lammps"))
 try:
     import numpy as np
 except ImportError:  # the scripts must work on a fresh machine
-    subprocess.run([sys.executable, "-m", "pip", "install", "-q", "numpy"], check=True)
+    if subprocess.run([sys.executable, "-m", "pip", "install", "-q", "numpy"]).returncode != 0:
+        # Debian's system Python refuses pip (PEP 668): use the distribution's numpy
+        subprocess.run(["apt-get", "install", "-y", "-qq", "python3-numpy"], check=True)
     import numpy as np
 
 import lammpsio as L  # noqa: E402
