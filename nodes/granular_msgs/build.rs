@@ -449,9 +449,24 @@ fn doc_lines(out: &mut String, indent: &str, doc: &[String]) {
                 .replace('[', "\\[")
                 .replace(']', "\\]")
                 .replace('*', "\\*");
-            writeln!(out, "{indent}/// {l}").unwrap();
+            writeln!(out, "{indent}/// {}", autolink(&l)).unwrap();
         }
     }
+}
+
+/// Wraps bare URLs in `<...>` so that rustdoc renders them as links.
+fn autolink(line: &str) -> String {
+    line.split(' ')
+        .map(|w| {
+            if w.starts_with("http://") || w.starts_with("https://") {
+                let url = w.trim_end_matches(['.', ',', ';', ')']);
+                format!("<{url}>{}", &w[url.len()..])
+            } else {
+                w.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 fn constant_value(c: &Constant) -> Result<(String, String)> {

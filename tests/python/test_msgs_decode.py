@@ -254,8 +254,10 @@ def test_every_type_decodes_in_rclpy(ros, processes, cargo_example):
     ros.spin_until(lambda: sim.get_clock().now().nanoseconds > 0, timeout=10,
                    what="the use_sim_time node's clock to follow /clock")
     now_sim = sim.get_clock().now().nanoseconds
-    received = {m.clock.sec * 10**9 + m.clock.nanosec for m, _ in inbox.got["/clock"]}
-    assert now_sim in received, (now_sim, sorted(received)[-3:])
+    # The sim clock's own /clock subscription may be a callback ahead of ours.
+    ros.spin_until(lambda: now_sim in {m.clock.sec * 10**9 + m.clock.nanosec
+                                       for m, _ in inbox.got["/clock"]},
+                   timeout=10, what=f"the use_sim_time node's time {now_sim} ns on /clock")
 
     # --- Wire sizes: Rust's CDR encoding has rclpy's length (Fast DDS may
     # append up to 3 bytes of padding to the serialized payload; RustDDS does not).
@@ -295,7 +297,7 @@ def test_large_particle_states_best_effort(ros, processes, cargo_example, record
     for topic, (cls, qos) in SMALL_TOPICS.items():
         inbox.listen(topic, cls, qos)
 
-    proc = start_publisher(processes, cargo_example, ros.domain)
+    proc = start_publisher(processes, cargo_example, ros.domain, seconds=SAMPLES * 0.1 + 60)
     sizes = proc.json_event("sizes", timeout=60, spin=lambda: ros.executor.spin_once(0.02))
     ros.spin_until(lambda: all(node.count_publishers(t) >= 1 for t in LARGE_TOPICS.values()),
                    timeout=30, what="large-topic publishers to be discovered")
