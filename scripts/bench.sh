@@ -108,11 +108,11 @@ for N in $SIZES; do
             mv "$PACK.tmp" "$PACK"
         else
             # tile the largest prepared size N0 <= PREPARE_MAX with N = N0 k^2
-            SRC=""; K=""
+            SRC=""; KT=""
             for k in 2 4 8 16 32; do
                 N0=$(( N / (k * k) ))
                 if [ $(( N0 * k * k )) -eq "$N" ] && [ "$N0" -le "$PREPARE_MAX" ] && [ "$N0" -ge 64 ]; then
-                    SRC="$OUT/packing_n$N0.json"; K=$k; break
+                    SRC="$OUT/packing_n$N0.json"; KT=$k; break
                 fi
             done
             [ -n "$SRC" ] || { echo "cannot tile N=$N from a size <= $PREPARE_MAX" >&2; exit 1; }
@@ -121,7 +121,7 @@ for N in $SIZES; do
                 "$DEM" prepare --n "$N0" --seed 1 --t-start "$T_START" --threads 2 --out "$SRC.tmp" > "$SRC.prepare.log"
                 mv "$SRC.tmp" "$SRC"
             fi
-            python3 scripts/lammps/tile_packing.py "$SRC" "$K" "$PACK"
+            python3 scripts/lammps/tile_packing.py "$SRC" "$KT" "$PACK"
         fi
     fi
     RUN_LAMMPS=1
