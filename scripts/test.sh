@@ -3,3 +3,5 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo test --workspace --release
+# rclpy tests against the real nodes (sets up .venv-ros and msgs_ws first).
+bash tests/python/run.sh

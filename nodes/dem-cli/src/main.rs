@@ -77,6 +77,12 @@ enum Command {
         /// Longest loading time.
         #[arg(long, default_value_t = 1e5)]
         t_max: f64,
+        /// Keep loading this long after failure is detected.
+        #[arg(long, default_value_t = 5.0)]
+        margin: f64,
+        /// Write timeseries.csv, summary.json and final_packing.json here.
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
 }
 
@@ -147,7 +153,7 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
             }
             serde_json::to_writer(std::io::BufWriter::new(std::fs::File::create(&out)?), &json!({"records": records}))?;
         }
-        Command::Run { n, seed, alpha, threads, t_max } => {
+        Command::Run { n, seed, alpha, threads, t_max, margin, out } => {
             let params = SimParams { n, seed, threads, ..Default::default() };
             let alpha = alpha.unwrap_or(if n <= 100 { 1.28e-3 } else { 1.28e-2 });
             let start = Instant::now();
@@ -158,27 +164,79 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
             let mut detector = FailureDetector::new(params.failure.clone());
             // A command per control period of 0.1 time units, as the loader sends.
             let period = (0.1 / sim.dt).round().max(1.0) as u64;
-            let failure = loop {
+            let mut rows = vec![timeseries_row(&Observables::measure(&sim, &reference), params.f0)];
+            let mut stop_at = t_max;
+            let (mut max_sliding_fraction, mut failure) = (0.0f64, None);
+            while sim.time() < stop_at {
                 let cmd = protocol.command_at(sim.time());
                 sim.set_command(WallId(2), cmd);
                 sim.set_command(WallId(3), cmd);
                 sim.run(period);
                 let o = Observables::measure(&sim, &reference);
+                if o.contacts > 0 && failure.is_none() {
+                    max_sliding_fraction = max_sliding_fraction.max(o.sliding_contacts as f64 / o.contacts as f64);
+                }
                 if let Some(f) = detector.observe(&o, &sim.walls) {
-                    break Some(f);
+                    failure = Some(f);
+                    stop_at = o.time + margin;
                 }
-                if sim.time() > t_max {
-                    break None;
-                }
-            };
+                rows.push(timeseries_row(&o, params.f0));
+            }
             let f0 = params.f0;
-            println!(
-                "{}",
-                json!({"n": n, "seed": seed, "alpha": alpha, "steps": sim.step_count(),
-                       "f_fail_over_f0": failure.map(|f| f.f_fail / f0), "t_fail": failure.map(|f| f.t_fail),
-                       "failure": failure, "preparation_s": prep_s, "wall_time_s": start.elapsed().as_secs_f64()})
-            );
+            let o0 = &rows[0];
+            let summary = json!({
+                "n": n, "seed": seed, "dim": 2, "boundary": "walls", "mu": params.mu, "kn": params.kn,
+                "alpha": alpha, "packing_fraction": o0["packing_fraction"],
+                "contacts_per_grain": o0["contacts_per_grain"], "rattlers": o0["rattlers"],
+                "f_fail_over_f0": failure.map(|f| f.f_fail / f0), "t_fail": failure.map(|f| f.t_fail),
+                "max_sliding_fraction": max_sliding_fraction, "precursors": null,
+                "steps": sim.step_count(), "wall_time_s": start.elapsed().as_secs_f64(),
+                "preparation_s": prep_s, "failure": failure,
+            });
+            println!("{summary}");
+            if let Some(dir) = out {
+                std::fs::create_dir_all(&dir)?;
+                std::fs::write(dir.join("summary.json"), serde_json::to_string_pretty(&summary)?)?;
+                write_csv(&dir.join("timeseries.csv"), &rows)?;
+                let mut last = record(&sim);
+                last["radius"] = json!(sim.grains.radius);
+                last["status"] = json!(sim.contacts.status.iter().filter(|s| s.is_touching()).map(|s| *s as u8).collect::<Vec<_>>());
+                last["walls"] = json!(sim.walls.position);
+                std::fs::write(dir.join("final_packing.json"), last.to_string())?;
+            }
         }
+    }
+    Ok(())
+}
+
+/// Columns of timeseries.csv, in order (the analyzer node writes the same).
+const COLUMNS: [&str; 21] = [
+    "step", "time", "f_over_f0", "sigma_x", "sigma_y", "deviatoric_stress", "deviatoric_strain", "L_x", "L_y",
+    "packing_fraction", "kinetic_translational", "kinetic_rotational", "kinetic_walls", "elastic_energy",
+    "injected_power", "contacts", "sliding_contacts", "wall_contacts", "coordination", "rattlers",
+    "contacts_per_grain",
+];
+
+fn timeseries_row(o: &Observables, f0: f64) -> serde_json::Value {
+    json!({
+        "step": o.step, "time": o.time, "f_over_f0": 0.5 * (o.applied_force[2] + o.applied_force[3]) / f0,
+        "sigma_x": o.stress[0], "sigma_y": o.stress[1], "deviatoric_stress": o.deviatoric_stress,
+        "deviatoric_strain": o.deviatoric_strain, "L_x": o.length[0], "L_y": o.length[1],
+        "packing_fraction": o.packing_fraction, "kinetic_translational": o.kinetic_translational,
+        "kinetic_rotational": o.kinetic_rotational, "kinetic_walls": o.kinetic_walls,
+        "elastic_energy": o.elastic_energy, "injected_power": o.injected_power, "contacts": o.contacts,
+        "sliding_contacts": o.sliding_contacts, "wall_contacts": o.wall_contacts,
+        "coordination": o.coordination, "rattlers": o.rattlers, "contacts_per_grain": o.contacts_per_grain,
+    })
+}
+
+fn write_csv(path: &std::path::Path, rows: &[serde_json::Value]) -> std::io::Result<()> {
+    use std::io::Write;
+    let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
+    writeln!(f, "{}", COLUMNS.join(","))?;
+    for r in rows {
+        let line: Vec<String> = COLUMNS.iter().map(|c| r[*c].to_string()).collect();
+        writeln!(f, "{}", line.join(","))?;
     }
     Ok(())
 }

@@ -1,0 +1,122 @@
+#!/usr/bin/env python3
+"""Plots of one biaxial run from the files in its output folder.
+
+Reads DIR/timeseries.csv, DIR/summary.json, and if present DIR/alerts.jsonl
+(one JSON alert per line, with at least "kind" and "time") and
+DIR/final_packing.json (positions, radii, contacts with status). Writes:
+
+  stress_strain.png    deviatoric stress against deviatoric strain
+  ekin.png             grain kinetic energy against f/f0, log axis
+  sliding.png          M_s / M against f/f0, precursor alerts marked
+  final_packing.png    the last packing, sliding contacts in red
+
+Usage: scripts/plot_run.py DIR
+"""
+import csv
+import json
+import sys
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.collections import LineCollection, PatchCollection  # noqa: E402
+from matplotlib.patches import Circle  # noqa: E402
+
+
+def read_columns(path):
+    with open(path) as f:
+        rows = list(csv.DictReader(f))
+    cols = {}
+    for key in rows[0]:
+        vals = []
+        for r in rows:
+            try:
+                vals.append(float(r[key]))
+            except (TypeError, ValueError):
+                vals.append(float("nan"))
+        cols[key] = vals
+    return cols
+
+
+def main(out):
+    out = Path(out)
+    ts = read_columns(out / "timeseries.csv")
+    summary = json.loads((out / "summary.json").read_text())
+    alerts = []
+    if (out / "alerts.jsonl").exists():
+        alerts = [json.loads(line) for line in (out / "alerts.jsonl").read_text().splitlines() if line.strip()]
+    title = f"N = {summary.get('n')}, seed {summary.get('seed')}, mu = {summary.get('mu')}"
+    f = ts["f_over_f0"]
+    t = ts["time"]
+    t_fail = summary.get("t_fail")
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.plot(ts["deviatoric_strain"], ts["deviatoric_stress"], lw=1)
+    ax.set_xlabel(r"deviatoric strain $\varepsilon$")
+    ax.set_ylabel(r"deviatoric stress $\sigma_d$")
+    ax.set_title(title)
+    fig.tight_layout()
+    fig.savefig(out / "stress_strain.png", dpi=120)
+    plt.close(fig)
+
+    ekin = [a + b for a, b in zip(ts["kinetic_translational"], ts["kinetic_rotational"])]
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.semilogy(f, [max(e, 1e-300) for e in ekin], lw=0.8)
+    if summary.get("f_fail_over_f0"):
+        ax.axvline(summary["f_fail_over_f0"], color="k", ls="--", lw=0.8, label=r"$f_{fail}$")
+        ax.legend()
+    ax.set_xlabel(r"$f / f_0$")
+    ax.set_ylabel(r"$E_{kin}$ of the grains")
+    ax.set_title(title)
+    fig.tight_layout()
+    fig.savefig(out / "ekin.png", dpi=120)
+    plt.close(fig)
+
+    ratio = [ms / m if m > 0 else float("nan") for ms, m in zip(ts["sliding_contacts"], ts["contacts"])]
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.plot(f, ratio, lw=0.8)
+    pre = [a for a in alerts if a.get("kind") == "precursor"]
+    if pre:
+        # f/f0 at each precursor's time, from the time series.
+        fp = [f[min(range(len(t)), key=lambda k: abs(t[k] - a["time"]))] for a in pre]
+        ax.plot(fp, [0.0] * len(fp), "rv", label=f"precursors ({len(pre)})")
+        ax.legend()
+    ax.set_xlabel(r"$f / f_0$")
+    ax.set_ylabel(r"$M_s / M$")
+    ax.set_title(title)
+    fig.tight_layout()
+    fig.savefig(out / "sliding.png", dpi=120)
+    plt.close(fig)
+
+    packing = out / "final_packing.json"
+    if packing.exists():
+        p = json.loads(packing.read_text())
+        x, y = p["position"][0::2], p["position"][1::2]
+        fig, ax = plt.subplots(figsize=(6, 6))
+        ax.add_collection(
+            PatchCollection([Circle((a, b), r) for a, b, r in zip(x, y, p["radius"])], facecolor="0.85", edgecolor="0.4", lw=0.3)
+        )
+        c = p["contacts"]
+        segs = {1: [], 2: []}
+        for i, j, s in zip(c["i"], c["j"], p["status"]):
+            segs[s].append([(x[i], y[i]), (x[j], y[j])])
+        ax.add_collection(LineCollection(segs[1], colors="0.3", lw=0.5, label="non-sliding"))
+        ax.add_collection(LineCollection(segs[2], colors="red", lw=1.2, label="sliding"))
+        w = p["walls"]
+        ax.plot([w[0], w[1], w[1], w[0], w[0]], [w[2], w[2], w[3], w[3], w[2]], "k-", lw=1)
+        ax.set_aspect("equal")
+        ax.set_xlim(w[0] - 0.02, w[1] + 0.02)
+        ax.set_ylim(w[2] - 0.02, w[3] + 0.02)
+        ax.legend(loc="upper right", fontsize=8)
+        ax.set_title(f"{title}, t = {p['time']:.1f}" + (f" (t_fail = {t_fail:.1f})" if t_fail else ""))
+        fig.tight_layout()
+        fig.savefig(out / "final_packing.png", dpi=120)
+        plt.close(fig)
+
+
+if __name__ == "__main__":
+    if len(sys.argv) != 2:
+        sys.exit(__doc__)
+    main(sys.argv[1])
