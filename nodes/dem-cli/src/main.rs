@@ -100,8 +100,19 @@ fn main() -> ExitCode {
 
 fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
     match command {
-        Command::Prepare { n, seed, out, t_start, threads } => {
-            let mut params = SimParams { n, seed, threads, ..Default::default() };
+        Command::Prepare {
+            n,
+            seed,
+            out,
+            t_start,
+            threads,
+        } => {
+            let mut params = SimParams {
+                n,
+                seed,
+                threads,
+                ..Default::default()
+            };
             if let Some(t) = t_start {
                 params.preparation.t_start = t;
                 params.preparation.t_global_end = t * 0.8;
@@ -120,7 +131,11 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
             });
             println!("{summary}");
         }
-        Command::Bench { packing, steps, threads } => {
+        Command::Bench {
+            packing,
+            steps,
+            threads,
+        } => {
             let p = PackingFile::read(&packing)?;
             let mut sim = p.simulation(SKIN_FACTOR, threads);
             let n = sim.grains.len();
@@ -136,7 +151,13 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
                        "pairs": sim.contacts.pairs.len(), "rebuilds": sim.contacts.rebuilds - rebuilds})
             );
         }
-        Command::Trajectory { packing, steps, every, fixed_walls, out } => {
+        Command::Trajectory {
+            packing,
+            steps,
+            every,
+            fixed_walls,
+            out,
+        } => {
             let p = PackingFile::read(&packing)?;
             let mut sim = p.simulation(SKIN_FACTOR, 1);
             if fixed_walls {
@@ -151,10 +172,26 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
                 done += k;
                 records.push(record(&sim));
             }
-            serde_json::to_writer(std::io::BufWriter::new(std::fs::File::create(&out)?), &json!({"records": records}))?;
+            serde_json::to_writer(
+                std::io::BufWriter::new(std::fs::File::create(&out)?),
+                &json!({"records": records}),
+            )?;
         }
-        Command::Run { n, seed, alpha, threads, t_max, margin, out } => {
-            let params = SimParams { n, seed, threads, ..Default::default() };
+        Command::Run {
+            n,
+            seed,
+            alpha,
+            threads,
+            t_max,
+            margin,
+            out,
+        } => {
+            let params = SimParams {
+                n,
+                seed,
+                threads,
+                ..Default::default()
+            };
             let alpha = alpha.unwrap_or(if n <= 100 { 1.28e-3 } else { 1.28e-2 });
             let start = Instant::now();
             let (mut sim, _) = prepare(&params)?;
@@ -164,7 +201,10 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
             let mut detector = FailureDetector::new(params.failure.clone());
             // A command per control period of 0.1 time units, as the loader sends.
             let period = (0.1 / sim.dt).round().max(1.0) as u64;
-            let mut rows = vec![timeseries_row(&Observables::measure(&sim, &reference), params.f0)];
+            let mut rows = vec![timeseries_row(
+                &Observables::measure(&sim, &reference),
+                params.f0,
+            )];
             let mut stop_at = t_max;
             let (mut max_sliding_fraction, mut failure) = (0.0f64, None);
             while sim.time() < stop_at {
@@ -174,7 +214,8 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
                 sim.run(period);
                 let o = Observables::measure(&sim, &reference);
                 if o.contacts > 0 && failure.is_none() {
-                    max_sliding_fraction = max_sliding_fraction.max(o.sliding_contacts as f64 / o.contacts as f64);
+                    max_sliding_fraction =
+                        max_sliding_fraction.max(o.sliding_contacts as f64 / o.contacts as f64);
                 }
                 if let Some(f) = detector.observe(&o, &sim.walls) {
                     failure = Some(f);
@@ -196,11 +237,20 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
             println!("{summary}");
             if let Some(dir) = out {
                 std::fs::create_dir_all(&dir)?;
-                std::fs::write(dir.join("summary.json"), serde_json::to_string_pretty(&summary)?)?;
+                std::fs::write(
+                    dir.join("summary.json"),
+                    serde_json::to_string_pretty(&summary)?,
+                )?;
                 write_csv(&dir.join("timeseries.csv"), &rows)?;
                 let mut last = record(&sim);
                 last["radius"] = json!(sim.grains.radius);
-                last["status"] = json!(sim.contacts.status.iter().filter(|s| s.is_touching()).map(|s| *s as u8).collect::<Vec<_>>());
+                last["status"] = json!(sim
+                    .contacts
+                    .status
+                    .iter()
+                    .filter(|s| s.is_touching())
+                    .map(|s| *s as u8)
+                    .collect::<Vec<_>>());
                 last["walls"] = json!(sim.walls.position);
                 std::fs::write(dir.join("final_packing.json"), last.to_string())?;
             }
@@ -211,9 +261,26 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
 
 /// Columns of timeseries.csv, in order (the analyzer node writes the same).
 const COLUMNS: [&str; 21] = [
-    "step", "time", "f_over_f0", "sigma_x", "sigma_y", "deviatoric_stress", "deviatoric_strain", "L_x", "L_y",
-    "packing_fraction", "kinetic_translational", "kinetic_rotational", "kinetic_walls", "elastic_energy",
-    "injected_power", "contacts", "sliding_contacts", "wall_contacts", "coordination", "rattlers",
+    "step",
+    "time",
+    "f_over_f0",
+    "sigma_x",
+    "sigma_y",
+    "deviatoric_stress",
+    "deviatoric_strain",
+    "L_x",
+    "L_y",
+    "packing_fraction",
+    "kinetic_translational",
+    "kinetic_rotational",
+    "kinetic_walls",
+    "elastic_energy",
+    "injected_power",
+    "contacts",
+    "sliding_contacts",
+    "wall_contacts",
+    "coordination",
+    "rattlers",
     "contacts_per_grain",
 ];
 

@@ -58,7 +58,10 @@ pub struct Observables {
 /// Kinetic energy of the grains, translation and rotation.
 pub fn grain_kinetic_energy(g: &GrainSet) -> f64 {
     (0..g.len())
-        .map(|i| 0.5 * g.mass[i] * g.velocity[i].norm_squared() + 0.5 * g.inertia(i) * ang_norm_squared(g.angular_velocity[i]))
+        .map(|i| {
+            0.5 * g.mass[i] * g.velocity[i].norm_squared()
+                + 0.5 * g.inertia(i) * ang_norm_squared(g.angular_velocity[i])
+        })
         .sum()
 }
 
@@ -72,7 +75,11 @@ pub fn deviatoric_strain(length: &[f64; DIM], reference: &[f64; DIM]) -> f64 {
 /// Iterative rattler removal: returns which grains are rattlers, given each
 /// load-bearing grain-grain contact `(i, j)` and each grain's load-bearing
 /// wall contacts.
-pub fn find_rattlers(n: usize, pair_contacts: &[(usize, usize)], wall_contacts: &[usize]) -> Vec<bool> {
+pub fn find_rattlers(
+    n: usize,
+    pair_contacts: &[(usize, usize)],
+    wall_contacts: &[usize],
+) -> Vec<bool> {
     let mut count: Vec<usize> = wall_contacts.to_vec();
     for &(i, j) in pair_contacts {
         count[i] += 1;
@@ -84,7 +91,9 @@ pub fn find_rattlers(n: usize, pair_contacts: &[(usize, usize)], wall_contacts: 
         neighbours[j].push(i);
     }
     let mut rattler = vec![false; n];
-    let mut queue: Vec<usize> = (0..n).filter(|&i| count[i] < RATTLER_MIN_CONTACTS).collect();
+    let mut queue: Vec<usize> = (0..n)
+        .filter(|&i| count[i] < RATTLER_MIN_CONTACTS)
+        .collect();
     while let Some(i) = queue.pop() {
         if rattler[i] {
             continue;
@@ -124,7 +133,13 @@ impl Observables {
             kinetic_translational += 0.5 * g.mass[i] * g.velocity[i].norm_squared();
             kinetic_rotational += 0.5 * g.inertia(i) * ang_norm_squared(g.angular_velocity[i]);
         }
-        let kinetic_walls = w.velocity.iter().enumerate().filter(|(k, _)| !w.fixed[*k]).map(|(_, v)| 0.5 * w.mass * v * v).sum();
+        let kinetic_walls = w
+            .velocity
+            .iter()
+            .enumerate()
+            .filter(|(k, _)| !w.fixed[*k])
+            .map(|(_, v)| 0.5 * w.mass * v * v)
+            .sum();
         let injected_power = WallId::all()
             .map(|k| applied_force[k.0] * k.inward() * w.velocity[k.0])
             .sum();
@@ -162,7 +177,10 @@ impl Observables {
         }
         let rattler = find_rattlers(n, &load_bearing, &wall_count);
         let rattlers = rattler.iter().filter(|&&r| r).count();
-        let kept_pairs = load_bearing.iter().filter(|(i, j)| !rattler[*i] && !rattler[*j]).count();
+        let kept_pairs = load_bearing
+            .iter()
+            .filter(|(i, j)| !rattler[*i] && !rattler[*j])
+            .count();
         let kept_walls: usize = (0..n).filter(|&i| !rattler[i]).map(|i| wall_count[i]).sum();
         let non_rattlers = n - rattlers;
         Observables {
@@ -184,7 +202,11 @@ impl Observables {
             sliding_contacts,
             wall_contacts,
             rattlers,
-            coordination: if non_rattlers > 0 { (2 * kept_pairs + kept_walls) as f64 / non_rattlers as f64 } else { 0.0 },
+            coordination: if non_rattlers > 0 {
+                (2 * kept_pairs + kept_walls) as f64 / non_rattlers as f64
+            } else {
+                0.0
+            },
             contacts_per_grain: 2.0 * contacts as f64 / n as f64,
             transitions: sim.transitions,
         }

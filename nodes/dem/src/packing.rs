@@ -91,13 +91,18 @@ impl PackingFile {
                 radius: g.radius.clone(),
                 position: g.position.iter().flat_map(|x| x.iter().copied()).collect(),
                 velocity: g.velocity.iter().flat_map(|x| x.iter().copied()).collect(),
-                angular_velocity: g.angular_velocity.iter().flat_map(|w| ang_components(w).to_vec()).collect(),
+                angular_velocity: g
+                    .angular_velocity
+                    .iter()
+                    .flat_map(|w| ang_components(w).to_vec())
+                    .collect(),
             },
         }
     }
 
     pub fn read(path: &std::path::Path) -> Result<Self, PackingError> {
-        let p: PackingFile = serde_json::from_reader(std::io::BufReader::new(std::fs::File::open(path)?))?;
+        let p: PackingFile =
+            serde_json::from_reader(std::io::BufReader::new(std::fs::File::open(path)?))?;
         p.check()?;
         Ok(p)
     }
@@ -115,7 +120,10 @@ impl PackingFile {
         let checks = [
             ("grains.position", self.grains.position.len() == n * DIM),
             ("grains.velocity", self.grains.velocity.len() == n * DIM),
-            ("grains.angular_velocity", self.grains.angular_velocity.len() == n * ROT_DIM),
+            (
+                "grains.angular_velocity",
+                self.grains.angular_velocity.len() == n * ROT_DIM,
+            ),
             ("walls.position", self.walls.position.len() == N_WALLS),
             ("walls.velocity", self.walls.velocity.len() == N_WALLS),
         ];
@@ -128,16 +136,33 @@ impl PackingFile {
     /// The contact law stored in the file.
     pub fn law(&self) -> LinearSpringDashpot {
         let p = &self.params;
-        LinearSpringDashpot { kn: p.kn, kt: p.kt, gamma_n: p.gamma_n, gamma_t: p.gamma_t }
+        LinearSpringDashpot {
+            kn: p.kn,
+            kt: p.kt,
+            gamma_n: p.gamma_n,
+            gamma_t: p.gamma_t,
+        }
     }
 
     /// Grains and walls of the file (walls commanded with f0).
     pub fn sets(&self) -> (GrainSet, WallSet) {
         let g = &self.grains;
-        let position = g.position.chunks(DIM).map(Vector::from_column_slice).collect();
+        let position = g
+            .position
+            .chunks(DIM)
+            .map(Vector::from_column_slice)
+            .collect();
         let mut grains = GrainSet::new(g.radius.clone(), position, self.params.density);
-        grains.velocity = g.velocity.chunks(DIM).map(Vector::from_column_slice).collect();
-        grains.angular_velocity = g.angular_velocity.chunks(ROT_DIM).map(ang_from_slice).collect();
+        grains.velocity = g
+            .velocity
+            .chunks(DIM)
+            .map(Vector::from_column_slice)
+            .collect();
+        grains.angular_velocity = g
+            .angular_velocity
+            .chunks(ROT_DIM)
+            .map(ang_from_slice)
+            .collect();
         let mut walls = WallSet::unit_box(self.params.m_wall, self.params.f0);
         walls.position.copy_from_slice(&self.walls.position);
         walls.velocity.copy_from_slice(&self.walls.velocity);
@@ -148,6 +173,15 @@ impl PackingFile {
     pub fn simulation(&self, skin_factor: f64, threads: usize) -> Simulation {
         let (grains, walls) = self.sets();
         let skin = skin_factor * grains.r_max();
-        Simulation::new(grains, walls, self.law(), self.params.mu, self.params.dt, skin, self.time, threads)
+        Simulation::new(
+            grains,
+            walls,
+            self.law(),
+            self.params.mu,
+            self.params.dt,
+            skin,
+            self.time,
+            threads,
+        )
     }
 }

@@ -128,7 +128,12 @@ pub struct ParamError {
 impl SimParams {
     /// Check every value's range; the error names the key.
     pub fn validate(&self) -> Result<(), ParamError> {
-        fn check(key: &'static str, v: f64, ok: bool, reason: &'static str) -> Result<(), ParamError> {
+        fn check(
+            key: &'static str,
+            v: f64,
+            ok: bool,
+            reason: &'static str,
+        ) -> Result<(), ParamError> {
             if ok && v.is_finite() {
                 Ok(())
             } else {
@@ -162,33 +167,78 @@ impl SimParams {
         if let Some(g) = p.gamma_t {
             check("gamma_t", g, g >= 0.0, "must be non-negative")?;
         }
-        check("damping_ratio", p.damping_ratio, p.damping_ratio >= 0.0, "must be non-negative")?;
+        check(
+            "damping_ratio",
+            p.damping_ratio,
+            p.damping_ratio >= 0.0,
+            "must be non-negative",
+        )?;
         check("mu", p.mu, p.mu >= 0.0, "must be non-negative")?;
         check("f0", p.f0, p.f0 > 0.0, "must be positive")?;
         check("m_wall", p.m_wall, p.m_wall > 0.0, "must be positive")?;
         check("density", p.density, p.density > 0.0, "must be positive")?;
-        check("dt_factor", p.dt_factor, p.dt_factor > 0.0 && p.dt_factor <= 0.2, "must be in (0, 0.2]")?;
-        check("radius_ratio", p.radius_ratio, p.radius_ratio > 0.0 && p.radius_ratio <= 1.0, "must be in (0, 1]")?;
-        check("packing_width", p.packing_width, p.packing_width > 0.0 && p.packing_width < 1.0, "must be in (0, 1)")?;
-        check("skin_factor", p.skin_factor, p.skin_factor > 0.0 && p.skin_factor <= 2.0, "must be in (0, 2]")?;
+        check(
+            "dt_factor",
+            p.dt_factor,
+            p.dt_factor > 0.0 && p.dt_factor <= 0.2,
+            "must be in (0, 0.2]",
+        )?;
+        check(
+            "radius_ratio",
+            p.radius_ratio,
+            p.radius_ratio > 0.0 && p.radius_ratio <= 1.0,
+            "must be in (0, 1]",
+        )?;
+        check(
+            "packing_width",
+            p.packing_width,
+            p.packing_width > 0.0 && p.packing_width < 1.0,
+            "must be in (0, 1)",
+        )?;
+        check(
+            "skin_factor",
+            p.skin_factor,
+            p.skin_factor > 0.0 && p.skin_factor <= 2.0,
+            "must be in (0, 2]",
+        )?;
         let q = &p.preparation;
-        check("preparation.t_start", q.t_start, q.t_start < 0.0, "must be negative")?;
+        check(
+            "preparation.t_start",
+            q.t_start,
+            q.t_start < 0.0,
+            "must be negative",
+        )?;
         check(
             "preparation.t_global_end",
             q.t_global_end,
             q.t_global_end >= q.t_start && q.t_global_end <= 0.0,
             "must lie in [t_start, 0]",
         )?;
-        check("preparation.global_damping", q.global_damping, q.global_damping >= 0.0, "must be non-negative")?;
+        check(
+            "preparation.global_damping",
+            q.global_damping,
+            q.global_damping >= 0.0,
+            "must be non-negative",
+        )?;
         check(
             "preparation.individual_damping",
             q.individual_damping,
             q.individual_damping >= 0.0,
             "must be non-negative",
         )?;
-        check("preparation.gas_speed", q.gas_speed, q.gas_speed >= 0.0, "must be non-negative")?;
+        check(
+            "preparation.gas_speed",
+            q.gas_speed,
+            q.gas_speed >= 0.0,
+            "must be non-negative",
+        )?;
         let f = &p.failure;
-        check("failure.strain_threshold", f.strain_threshold, f.strain_threshold > 0.0, "must be positive")?;
+        check(
+            "failure.strain_threshold",
+            f.strain_threshold,
+            f.strain_threshold > 0.0,
+            "must be positive",
+        )?;
         check(
             "failure.wall_speed_threshold",
             f.wall_speed_threshold,

@@ -41,10 +41,18 @@ pub fn r_max_for(n: usize, ratio: f64, width: f64) -> f64 {
     let n = n as f64;
     if DIM == 2 {
         // <r^2> = r_max^2 (1 - a^3) / (3 (1 - a)).
-        let c = if a < 1.0 { (1.0 - a.powi(3)) / (3.0 * (1.0 - a)) } else { 1.0 };
+        let c = if a < 1.0 {
+            (1.0 - a.powi(3)) / (3.0 * (1.0 - a))
+        } else {
+            1.0
+        };
         (target / (n * std::f64::consts::PI * c)).sqrt()
     } else {
-        let c = if a < 1.0 { (1.0 - a.powi(4)) / (4.0 * (1.0 - a)) } else { 1.0 };
+        let c = if a < 1.0 {
+            (1.0 - a.powi(4)) / (4.0 * (1.0 - a))
+        } else {
+            1.0
+        };
         (target / (n * 4.0 / 3.0 * std::f64::consts::PI * c)).cbrt()
     }
 }
@@ -116,7 +124,11 @@ pub fn gas(params: &SimParams) -> (GrainSet, WallSet, f64, f64) {
     let mut rng = ChaCha8Rng::seed_from_u64(params.seed);
     let mut r_max = r_max_for(n, params.radius_ratio, params.packing_width);
     let (a, mut sites) = lattice_sites(n);
-    let scale = if a < 2.0 * r_max { a / (2.0 * r_max) } else { 1.0 };
+    let scale = if a < 2.0 * r_max {
+        a / (2.0 * r_max)
+    } else {
+        1.0
+    };
     r_max *= scale;
     // Random subset of sites, then back in lattice order for locality.
     for k in 0..n {
@@ -171,7 +183,13 @@ pub fn time_step(params: &SimParams, m_min: f64) -> f64 {
 
 /// A simulation of `grains` in `walls` with the law and step of `params`,
 /// at time `t`, friction `mu`.
-pub fn simulation_of(params: &SimParams, grains: GrainSet, walls: WallSet, mu: f64, t: f64) -> Simulation {
+pub fn simulation_of(
+    params: &SimParams,
+    grains: GrainSet,
+    walls: WallSet,
+    mu: f64,
+    t: f64,
+) -> Simulation {
     let law = contact_law(params, grains.m_mean());
     let dt = time_step(params, grains.m_min());
     let skin = params.skin_factor * grains.r_max();

@@ -35,7 +35,8 @@ fn damped_collision(kn: f64, g: f64, m_eff: f64, v0: f64) -> (f64, f64) {
     let zeta = g / (2.0 * m_eff);
     let omega = (kn / m_eff - zeta * zeta).sqrt();
     let d = |t: f64| v0 / omega * (-zeta * t).exp() * (omega * t).sin();
-    let dd = |t: f64| v0 * (-zeta * t).exp() * ((omega * t).cos() - zeta / omega * (omega * t).sin());
+    let dd =
+        |t: f64| v0 * (-zeta * t).exp() * ((omega * t).cos() - zeta / omega * (omega * t).sin());
     let force = |t: f64| kn * d(t) + g * dd(t);
     // The force is positive from t = 0+ and negative at t = pi/omega.
     let (mut lo, mut hi) = (1e-12, std::f64::consts::PI / omega);
@@ -60,14 +61,20 @@ fn head_on_collision_matches_damped_oscillator() {
     for damping_scale in [1.0, 0.1] {
         let r = 0.05;
         let v0 = 0.1;
-        let mut grains = GrainSet::new(vec![r, r], vec![along_x(0.4), along_x(0.5 + 1e-9 + r)], 1.0);
+        let mut grains =
+            GrainSet::new(vec![r, r], vec![along_x(0.4), along_x(0.5 + 1e-9 + r)], 1.0);
         grains.position[1][0] = 0.4 + 2.0 * r + 1e-6;
         grains.velocity[0][0] = 0.5 * v0;
         grains.velocity[1][0] = -0.5 * v0;
         let m = grains.mass[0];
         let kn = 1600.0;
         let gamma = damping_scale * 0.9 * (kn * m).sqrt();
-        let law = LinearSpringDashpot { kn, kt: kn, gamma_n: gamma, gamma_t: gamma };
+        let law = LinearSpringDashpot {
+            kn,
+            kt: kn,
+            gamma_n: gamma,
+            gamma_t: gamma,
+        };
         let dt = 0.01 * (m / kn).sqrt();
         let mut sim = Simulation::new(grains, far_walls(), law, 0.25, dt, 0.3 * r, 0.0, 1);
         let (mut touching_steps, mut touched) = (0u64, false);
@@ -85,8 +92,14 @@ fn head_on_collision_matches_damped_oscillator() {
         let t_sim = touching_steps as f64 * dt;
         let v_rel = sim.grains.velocity[1][0] - sim.grains.velocity[0][0];
         let e_sim = v_rel / v0;
-        assert!((t_sim - t_c).abs() < 0.01 * t_c, "contact time {t_sim} vs exact {t_c}");
-        assert!((e_sim - e).abs() < 0.01 * e.max(0.05), "restitution {e_sim} vs exact {e}");
+        assert!(
+            (t_sim - t_c).abs() < 0.01 * t_c,
+            "contact time {t_sim} vs exact {t_c}"
+        );
+        assert!(
+            (e_sim - e).abs() < 0.01 * e.max(0.05),
+            "restitution {e_sim} vs exact {e}"
+        );
         // Head on: no spin, momentum conserved. The dashpot brings F_n to zero
         // before the overlap closes, which leaves the contact at the Coulomb
         // limit |F_t| = mu * 0: it closes (O->C), slides (C->S), opens (S->O).
@@ -102,7 +115,14 @@ fn head_on_collision_matches_damped_oscillator() {
 /// O((omega dt)^2) ~ 1e-4 of the contact energy; 1e-3 of the total is allowed.
 #[test]
 fn energy_is_conserved_without_damping() {
-    let params = SimParams { n: 64, seed: 3, gamma_n: Some(0.0), gamma_t: Some(0.0), mu: 0.0, ..Default::default() };
+    let params = SimParams {
+        n: 64,
+        seed: 3,
+        gamma_n: Some(0.0),
+        gamma_t: Some(0.0),
+        mu: 0.0,
+        ..Default::default()
+    };
     let (grains, mut walls, _, _) = dem::preparation::gas(&params);
     walls.fixed = [true; N_WALLS];
     let mut sim = simulation_of(&params, grains, walls, 0.0, 0.0);
@@ -117,7 +137,10 @@ fn energy_is_conserved_without_damping() {
         sim.run(500);
         max_dev = max_dev.max((energy(&sim) - e0).abs());
     }
-    assert!(sim.transitions.pair[3] + sim.transitions.pair[5] > 50, "too few collisions to test anything");
+    assert!(
+        sim.transitions.pair[3] + sim.transitions.pair[5] > 50,
+        "too few collisions to test anything"
+    );
     assert!(max_dev < 1e-3 * e0, "energy drifted by {max_dev} of {e0}");
 }
 
@@ -126,17 +149,33 @@ fn energy_is_conserved_without_damping() {
 /// more than five decades from the gas.
 #[test]
 fn prepared_packing_is_in_static_balance() {
-    let mut params = SimParams { n: 64, seed: 7, ..Default::default() };
+    let mut params = SimParams {
+        n: 64,
+        seed: 7,
+        ..Default::default()
+    };
     params.preparation.t_start = -20.0;
     params.preparation.t_global_end = -16.0;
     let (sim, report) = prepare(&params).expect("valid params");
     let o = Observables::measure(&sim, &[1.0; DIM]);
     for k in 0..N_WALLS {
         let rel = (o.contact_force[k] - o.applied_force[k]).abs() / o.applied_force[k];
-        assert!(rel < 1e-3, "wall {k}: contact {} vs applied {}", o.contact_force[k], o.applied_force[k]);
+        assert!(
+            rel < 1e-3,
+            "wall {k}: contact {} vs applied {}",
+            o.contact_force[k],
+            o.applied_force[k]
+        );
     }
-    assert!(report.kinetic_energy_end < 1e-5 * report.kinetic_energy_start, "{report:?}");
-    assert!(o.packing_fraction > 0.7, "packing fraction {}", o.packing_fraction);
+    assert!(
+        report.kinetic_energy_end < 1e-5 * report.kinetic_energy_start,
+        "{report:?}"
+    );
+    assert!(
+        o.packing_fraction > 0.7,
+        "packing fraction {}",
+        o.packing_fraction
+    );
 }
 
 /// Iterative rattler removal on a hand-built contact list: a chain hanging
@@ -160,7 +199,9 @@ fn rattlers_are_removed_iteratively() {
 fn coordination_and_rattlers_of_a_hand_built_packing() {
     let r = 0.1001;
     let mut radius = vec![r; 5];
-    let mut position: Vec<Vector> = (0..5).map(|k| Vector::new(0.1 + 0.2 * k as f64, 0.2)).collect();
+    let mut position: Vec<Vector> = (0..5)
+        .map(|k| Vector::new(0.1 + 0.2 * k as f64, 0.2))
+        .collect();
     for k in 0..3 {
         radius.push(r);
         position.push(Vector::new(0.1 + 0.2 * k as f64, 0.6));
@@ -170,13 +211,22 @@ fn coordination_and_rattlers_of_a_hand_built_packing() {
     let grains = GrainSet::new(radius, position, 1.0);
     let mut walls = WallSet::unit_box(0.01, 0.8);
     walls.fixed = [true; N_WALLS];
-    let law = LinearSpringDashpot { kn: 1600.0, kt: 1600.0, gamma_n: 0.0, gamma_t: 0.0 };
+    let law = LinearSpringDashpot {
+        kn: 1600.0,
+        kt: 1600.0,
+        gamma_n: 0.0,
+        gamma_t: 0.0,
+    };
     let sim = Simulation::new(grains, walls, law, 0.25, 1e-5, 0.03, 0.0, 1);
     let o = Observables::measure(&sim, &[1.0; DIM]);
     assert_eq!(o.contacts, 6);
     assert_eq!(o.wall_contacts, 3);
     assert_eq!(o.rattlers, 4);
-    assert!((o.coordination - 2.0).abs() < 1e-12, "z = {}", o.coordination);
+    assert!(
+        (o.coordination - 2.0).abs() < 1e-12,
+        "z = {}",
+        o.coordination
+    );
     assert!((o.contacts_per_grain - 12.0 / 9.0).abs() < 1e-12);
 }
 
@@ -186,7 +236,12 @@ fn coordination_and_rattlers_of_a_hand_built_packing() {
 fn runs_are_bitwise_deterministic_across_thread_counts() {
     let run = |threads: usize, seed: u64| {
         // A short, violent stretch of gas (many rebuilds), then loading.
-        let mut params = SimParams { n: 200, seed, threads, ..Default::default() };
+        let mut params = SimParams {
+            n: 200,
+            seed,
+            threads,
+            ..Default::default()
+        };
         params.preparation.t_start = -0.5;
         params.preparation.t_global_end = -0.25;
         let (mut sim, _) = prepare(&params).expect("valid params");
@@ -199,7 +254,11 @@ fn runs_are_bitwise_deterministic_across_thread_counts() {
         for i in 0..g.len() {
             bits.extend(g.position[i].iter().map(|x| x.to_bits()));
             bits.extend(g.velocity[i].iter().map(|x| x.to_bits()));
-            bits.extend(dem::math::ang_components(&g.angular_velocity[i]).iter().map(|x| x.to_bits()));
+            bits.extend(
+                dem::math::ang_components(&g.angular_velocity[i])
+                    .iter()
+                    .map(|x| x.to_bits()),
+            );
         }
         bits.extend(sim.walls.position.iter().map(|x| x.to_bits()));
         (bits, sim.transitions)
@@ -208,5 +267,8 @@ fn runs_are_bitwise_deterministic_across_thread_counts() {
     let two = run(2, 11);
     assert!(one.0 == two.0, "1 and 2 threads differ");
     assert_eq!(one.1, two.1);
-    assert!(run(1, 12).0 != one.0, "another seed should give another run");
+    assert!(
+        run(1, 12).0 != one.0,
+        "another seed should give another run"
+    );
 }
