@@ -272,3 +272,65 @@ fn runs_are_bitwise_deterministic_across_thread_counts() {
         "another seed should give another run"
     );
 }
+
+/// A tangential spring survives a rebuild of the candidate list: a pair
+/// kept in contact while one grain spins stretches its spring; rebuilding
+/// the list (as when another grain moved far) keeps that stretch exactly.
+#[test]
+fn springs_survive_neighbour_list_rebuilds() {
+    let r = 0.05;
+    let mut grains = GrainSet::new(vec![r, r], vec![along_x(0.4), along_x(0.4)], 1.0);
+    grains.position[1][0] = 0.4 + 2.0 * r - 1e-4; // overlapping
+    let law = LinearSpringDashpot {
+        kn: 1600.0,
+        kt: 1600.0,
+        gamma_n: 0.0,
+        gamma_t: 0.0,
+    };
+    let mut sim = Simulation::new(grains, far_walls(), law, 10.0, 1e-5, 0.3 * r, 0.0, 1);
+    #[cfg(feature = "dim2")]
+    {
+        sim.grains.angular_velocity[0] = 1.0;
+    }
+    #[cfg(feature = "dim3")]
+    {
+        sim.grains.angular_velocity[0] = Vector::new(0.0, 0.0, 1.0);
+    }
+    sim.run(50);
+    let p = sim.contacts.find(0, 1).expect("pair is a candidate");
+    let before = sim.contacts.spring[p];
+    assert!(
+        dem::math::tangent_norm_squared(before) > 0.0,
+        "spring did not stretch"
+    );
+    let rebuilds = sim.contacts.rebuilds;
+    sim.contacts.rebuild(&sim.grains);
+    assert_eq!(sim.contacts.rebuilds, rebuilds + 1);
+    let p = sim.contacts.find(0, 1).expect("pair is still a candidate");
+    assert_eq!(sim.contacts.spring[p], before);
+    assert_eq!(sim.contacts.status[p], dem::ContactStatus::Closed);
+}
+
+/// Quasi-static loading rebuilds the candidate list rarely: a prepared
+/// packing loaded for 20000 steps needs no more than a handful of rebuilds.
+#[test]
+fn quasi_static_loading_rarely_rebuilds_the_neighbour_list() {
+    let mut params = SimParams {
+        n: 100,
+        seed: 5,
+        ..Default::default()
+    };
+    params.preparation.t_start = -5.0;
+    params.preparation.t_global_end = -4.0;
+    let (mut sim, _) = prepare(&params).expect("valid params");
+    let cmd = dem::protocol::LoadingProtocol::linear(0.8, 1.28e-3).command_at(0.0);
+    sim.set_command(dem::WallId(N_WALLS - 1), cmd);
+    sim.set_command(dem::WallId(N_WALLS - 2), cmd);
+    let before = sim.contacts.rebuilds;
+    sim.run(20_000);
+    let rebuilds = sim.contacts.rebuilds - before;
+    assert!(
+        rebuilds <= 5,
+        "{rebuilds} rebuilds in 20000 quasi-static steps"
+    );
+}
