@@ -9,13 +9,13 @@
 # For N = 1024, 4096, 16384 (and 65536 for the engine; --lammps-65536 runs
 # LAMMPS there too):
 #   1. the packing, cached in out/bench/ (gitignored): `dem prepare --n N
-#      --seed 1 --t-start T` for N <= PREPARE_MAX (default 1024, T = -5: the
-#      full protocol from t = -50 costs ~N^1.5, hours at 16384); larger N are
-#      k x k tiles of the largest prepared one with lengths scaled by 1/k
-#      (scripts/lammps/tile_packing.py: same box, same stress, same overlaps
-#      relative to the radii, dt and gamma recomputed). --prepare-max N and
-#      --t-start T change that (e.g. --prepare-max 65536 --t-start -50 for the
-#      real protocol at every N, if you have the hours);
+#      --seed 1` (the full protocol, t from -50) for N <= PREPARE_MAX
+#      (default 256, ~2.5 min; the protocol costs ~N^1.5: ~20 min at 1024,
+#      hours at 16384); larger N are k x k tiles of the prepared one with
+#      lengths scaled by 1/k (scripts/lammps/tile_packing.py: same box, same
+#      stress, same overlaps relative to the radii, dt and gamma recomputed;
+#      only the seams differ). --prepare-max N and --t-start T change that
+#      (e.g. --prepare-max 1024 --t-start -5: a shorter protocol at 1024);
 #   2. `dem bench` at 1 and 2 threads (mu from the file, walls pushed with f0);
 #   3. the same packing as a LAMMPS data file, LAMMPS serial (1 process) and,
 #      when LAMMPS is an MPI build and mpirun exists, 2 MPI ranks; LAMMPS's own
@@ -42,8 +42,8 @@ SECONDS_TARGET=2.5
 REPEAT=2
 SIZES="1024 4096 16384 65536"
 LAMMPS_65536=0
-PREPARE_MAX=1024
-T_START=-5
+PREPARE_MAX=256
+T_START=-50
 while [ $# -gt 0 ]; do
     case "$1" in
         --seconds) SECONDS_TARGET="$2"; shift 2 ;;
@@ -104,12 +104,12 @@ for N in $SIZES; do
     if [ ! -f "$PACK" ]; then
         if [ "$N" -le "$PREPARE_MAX" ]; then
             echo "preparing N=$N (dem prepare --t-start $T_START, cached in $PACK) ..."
-            "$DEM" prepare --n "$N" --seed 1 --t-start "$T_START" --threads 2 --out "$PACK.tmp" > "$PACK.prepare.log"
+            "$DEM" prepare --n "$N" --seed 1 --t-start "$T_START" --out "$PACK.tmp" > "$PACK.prepare.log"
             mv "$PACK.tmp" "$PACK"
         else
             # tile the largest prepared size N0 <= PREPARE_MAX with N = N0 k^2
             SRC=""; KT=""
-            for k in 2 4 8 16 32; do
+            for k in 2 4 8 16 32 64; do
                 N0=$(( N / (k * k) ))
                 if [ $(( N0 * k * k )) -eq "$N" ] && [ "$N0" -le "$PREPARE_MAX" ] && [ "$N0" -ge 64 ]; then
                     SRC="$OUT/packing_n$N0.json"; KT=$k; break
@@ -118,7 +118,7 @@ for N in $SIZES; do
             [ -n "$SRC" ] || { echo "cannot tile N=$N from a size <= $PREPARE_MAX" >&2; exit 1; }
             if [ ! -f "$SRC" ]; then
                 echo "preparing N=$N0 (dem prepare --t-start $T_START) to tile ..."
-                "$DEM" prepare --n "$N0" --seed 1 --t-start "$T_START" --threads 2 --out "$SRC.tmp" > "$SRC.prepare.log"
+                "$DEM" prepare --n "$N0" --seed 1 --t-start "$T_START" --out "$SRC.tmp" > "$SRC.prepare.log"
                 mv "$SRC.tmp" "$SRC"
             fi
             python3 scripts/lammps/tile_packing.py "$SRC" "$KT" "$PACK"
