@@ -2,7 +2,7 @@
 //! wall, from their relative kinematics. Kept apart from the pipeline (as
 //! LAMMPS keeps pair styles apart from fixes) so that a law can be swapped.
 
-use crate::math::{Vector, DIM};
+use crate::math::{tangent_norm_squared, tangent_rotate, Tangent, Vector};
 use serde::{Deserialize, Serialize};
 
 /// State of a grain-grain contact (model.md sec. 2).
@@ -37,7 +37,7 @@ pub struct PairKinematics {
     pub overlap_rate: f64,
     /// dD_t/dt: relative tangential surface velocity of `i` against `j`
     /// [2.4], `(1 + D_n/(r_i + r_j)) (v_i - v_j)_t - (r_i w_i + r_j w_j) x n`.
-    pub tangential_rate: Vector,
+    pub tangential_rate: Tangent,
 }
 
 /// Force on grain `i` of a touching pair.
@@ -45,8 +45,8 @@ pub struct PairKinematics {
 pub struct PairForce {
     /// Normal force F_n >= 0 along `normal`.
     pub normal: f64,
-    /// Tangential force vector F_t, in the tangent plane.
-    pub tangential: Vector,
+    /// Tangential force F_t.
+    pub tangential: Tangent,
     /// Closed or sliding.
     pub status: ContactStatus,
 }
@@ -56,17 +56,23 @@ pub trait ContactLaw: Send + Sync + Clone {
     /// Force on `i` of a touching pair; advances the tangential spring
     /// `spring` (D_t) over `dt` and keeps it consistent with the Coulomb cap
     /// for friction coefficient `mu`.
-    fn pair_force(&self, k: &PairKinematics, spring: &mut Vector, mu: f64, dt: f64) -> PairForce;
+    fn pair_force(&self, k: &PairKinematics, spring: &mut Tangent, mu: f64, dt: f64) -> PairForce;
 
     /// Normal force of a frictionless wall contact with overlap `depth > 0`
     /// growing at `depth_rate`.
     fn wall_force(&self, depth: f64, depth_rate: f64) -> f64;
 
     /// Elastic energy stored in a grain-grain contact.
-    fn pair_energy(&self, overlap: f64, spring: &Vector) -> f64;
+    fn pair_energy(&self, overlap: f64, spring: &Tangent) -> f64;
 
     /// Elastic energy stored in a wall contact.
     fn wall_energy(&self, depth: f64) -> f64;
+
+    /// This law as a [`LinearSpringDashpot`], for which the pipeline has a
+    /// specialised (SIMD) kernel; other laws take the generic path.
+    fn as_linear_spring_dashpot(&self) -> Option<&LinearSpringDashpot> {
+        None
+    }
 }
 
 /// Linear spring-dashpot with a tangential spring and the Coulomb cap
@@ -84,22 +90,14 @@ pub const SLIDING_TOLERANCE: f64 = 1e-12;
 
 impl ContactLaw for LinearSpringDashpot {
     #[inline(always)]
-    fn pair_force(&self, k: &PairKinematics, spring: &mut Vector, mu: f64, dt: f64) -> PairForce {
+    fn pair_force(&self, k: &PairKinematics, spring: &mut Tangent, mu: f64, dt: f64) -> PairForce {
         // F_n = -kn D_n - gamma_n dD_n/dt, never attractive.
         let normal = (-self.kn * k.overlap - self.gamma_n * k.overlap_rate).max(0.0);
-        // Keep the spring in the current tangent plane: rotate it with the
-        // contact (remove the normal part, restore the length).
-        let len2 = spring.norm_squared();
-        if len2 > 0.0 {
-            let n = k.normal;
-            let s = *spring - n * n.dot(spring);
-            let s2 = s.norm_squared();
-            *spring = if s2 > 0.0 { s * (len2 / s2).sqrt() } else { Vector::zeros() };
-        }
-        *spring += k.tangential_rate * dt;
+        // The spring turns with the contact, then stretches.
+        *spring = tangent_rotate(*spring, &k.normal) + k.tangential_rate * dt;
         // Trial F_t = -kt D_t - gamma_t dD_t/dt, capped at mu F_n.
         let trial = -(*spring * self.kt + k.tangential_rate * self.gamma_t);
-        let trial2 = trial.norm_squared();
+        let trial2 = tangent_norm_squared(trial);
         let cap = mu * normal;
         if trial2 >= cap * cap * (1.0 - SLIDING_TOLERANCE) && trial2 > 0.0 {
             // Sliding: cap the force and shorten the spring to match it.
@@ -128,17 +126,18 @@ impl ContactLaw for LinearSpringDashpot {
         (self.kn * depth + self.gamma_n * depth_rate).max(0.0)
     }
 
-    fn pair_energy(&self, overlap: f64, spring: &Vector) -> f64 {
-        0.5 * self.kn * overlap * overlap + 0.5 * self.kt * spring.norm_squared()
+    fn pair_energy(&self, overlap: f64, spring: &Tangent) -> f64 {
+        0.5 * self.kn * overlap * overlap + 0.5 * self.kt * tangent_norm_squared(*spring)
     }
 
     fn wall_energy(&self, depth: f64) -> f64 {
         0.5 * self.kn * depth * depth
     }
-}
 
-/// Number of tangential components of a contact force.
-pub const TANGENT_DIM: usize = DIM - 1;
+    fn as_linear_spring_dashpot(&self) -> Option<&LinearSpringDashpot> {
+        Some(self)
+    }
+}
 
 #[cfg(test)]
 mod tests {
@@ -153,11 +152,27 @@ mod tests {
         }
     }
 
+    /// Tangential quantities along the second axis, for either dimension.
+    #[cfg(feature = "dim2")]
+    fn along_t(a: f64) -> Tangent {
+        a
+    }
+    #[cfg(feature = "dim3")]
+    fn along_t(a: f64) -> Tangent {
+        Tangent::new(0.0, a, 0.0)
+    }
+
+    fn t_component(t: Tangent) -> f64 {
+        #[cfg(feature = "dim2")]
+        return t;
+        #[cfg(feature = "dim3")]
+        return t[1];
+    }
+
     fn sheared(rate: f64) -> PairKinematics {
         let mut normal = Vector::zeros();
         normal[0] = 1.0;
-        let mut tangential_rate = Vector::zeros();
-        tangential_rate[1] = rate;
+        let tangential_rate = along_t(rate);
         PairKinematics {
             normal,
             overlap: -1e-3,
@@ -174,7 +189,7 @@ mod tests {
         let law = law();
         let (mu, dt, rate) = (0.25, 1e-4, 0.01);
         let fn_expected = 1600.0 * 1e-3;
-        let mut spring = Vector::zeros();
+        let mut spring = crate::math::tangent_zero();
         let mut saw_sliding = false;
         for step in 1..=400 {
             let f = law.pair_force(&sheared(rate), &mut spring, mu, dt);
@@ -182,12 +197,12 @@ mod tests {
             let elastic = law.kt * rate * dt * step as f64;
             if elastic < mu * f.normal * (1.0 - 1e-9) {
                 assert_eq!(f.status, ContactStatus::Closed, "step {step}");
-                assert!((f.tangential[1] + elastic).abs() < 1e-9);
+                assert!((t_component(f.tangential) + elastic).abs() < 1e-9);
             } else if elastic > mu * f.normal * (1.0 + 1e-9) {
                 saw_sliding = true;
                 assert_eq!(f.status, ContactStatus::Sliding, "step {step}");
-                assert!((f.tangential.norm() - mu * f.normal).abs() < 1e-12);
-                assert!((spring[1] * law.kt - mu * f.normal).abs() < 1e-12);
+                assert!((tangent_norm_squared(f.tangential).sqrt() - mu * f.normal).abs() < 1e-12);
+                assert!((t_component(spring) * law.kt - mu * f.normal).abs() < 1e-12);
             }
         }
         assert!(saw_sliding);
@@ -195,7 +210,7 @@ mod tests {
         let f = law.pair_force(&sheared(-rate), &mut spring, mu, dt);
         assert_eq!(f.status, ContactStatus::Closed);
         let expected = -(mu * fn_expected) + law.kt * rate * dt;
-        assert!((f.tangential[1] - expected).abs() < 1e-12);
+        assert!((t_component(f.tangential) - expected).abs() < 1e-12);
     }
 
     #[test]
@@ -204,7 +219,7 @@ mod tests {
         k.overlap_rate = 10.0; // separating fast: damping would pull
         let mut law = law();
         law.gamma_n = 10.0;
-        let mut spring = Vector::zeros();
+        let mut spring = crate::math::tangent_zero();
         assert_eq!(law.pair_force(&k, &mut spring, 0.25, 1e-4).normal, 0.0);
         assert_eq!(law.wall_force(1e-3, -10.0), 0.0);
     }

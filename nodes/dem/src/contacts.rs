@@ -8,10 +8,12 @@
 
 use crate::contact_law::ContactStatus;
 use crate::grains::GrainSet;
-use crate::math::{ang_zero, AngVector, Vector, DIM};
+use crate::math::{ang_zero, tangent_zero, AngVector, Tangent, Vector, DIM};
 
 /// Force of one pair on its first grain `i` (the second gets the opposite).
+/// `repr(C)`, 32 bytes aligned: the SIMD kernels read and write it whole.
 #[derive(Clone, Copy, Debug, Default)]
+#[repr(C, align(32))]
 pub struct PairLoad {
     /// Total force on `i`: F_n n + F_t.
     pub force: Vector,
@@ -66,7 +68,7 @@ pub struct ContactSet {
     /// `(i, j)`, `i < j`, sorted.
     pub pairs: Vec<[u32; 2]>,
     /// Tangential spring D_t of each pair (zero when open).
-    pub spring: Vec<Vector>,
+    pub spring: Vec<Tangent>,
     pub status: Vec<ContactStatus>,
     pub load: Vec<PairLoad>,
     /// Pairs whose first grain is `i`: `first_start[i]..first_start[i + 1]`.
@@ -127,7 +129,7 @@ impl ContactSet {
         first_start.push(pairs.len() as u32);
 
         // Carry springs and statuses over: both lists are sorted.
-        let mut spring = vec![Vector::zeros(); pairs.len()];
+        let mut spring = vec![tangent_zero(); pairs.len()];
         let mut status = vec![ContactStatus::Open; pairs.len()];
         let mut load = vec![PairLoad::default(); pairs.len()];
         let mut old = 0;
@@ -178,7 +180,7 @@ impl ContactSet {
 
     /// Forget all tangential springs (friction switched on afresh).
     pub fn reset_springs(&mut self) {
-        self.spring.iter_mut().for_each(|s| *s = Vector::zeros());
+        self.spring.iter_mut().for_each(|s| *s = tangent_zero());
     }
 
     /// Number of touching grain-grain contacts and of sliding ones.
@@ -212,7 +214,8 @@ impl ContactSet {
             m += l.moment;
             touching |= self.status[p].is_touching();
         }
-        for &p in &self.second_pairs[self.second_start[i] as usize..self.second_start[i + 1] as usize]
+        for &p in
+            &self.second_pairs[self.second_start[i] as usize..self.second_start[i + 1] as usize]
         {
             let p = p as usize;
             let l = &self.load[p];

@@ -13,10 +13,11 @@ pub mod grains;
 pub mod math;
 pub mod observables;
 pub mod packing;
+mod pair_kernel;
 pub mod params;
+pub mod pool;
 pub mod preparation;
 pub mod protocol;
-pub mod pool;
 pub mod simulation;
 pub mod walls;
 

@@ -3,8 +3,11 @@
 //! A step has three short parallel phases. Fork-join pools (rayon) wake
 //! their workers through the kernel, which costs tens of microseconds per
 //! phase on these machines, as much as a whole step of a 1024-grain system.
-//! These workers spin on an epoch counter between phases and park only after
-//! a long idle spell, so a phase starts in well under a microsecond.
+//! These workers spin on an epoch counter between phases, so a phase starts
+//! in well under a microsecond. Spinning is bounded: when the machine is
+//! oversubscribed a spinning thread only steals time from the thread it waits
+//! for, so after a short spin a waiter yields its time slice, and an idle
+//! worker parks after a longer spell.
 
 use std::cell::UnsafeCell;
 use std::ops::Range;
@@ -13,8 +16,23 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Arc;
 use std::thread::{self, JoinHandle};
 
-/// Spin iterations before an idle worker parks (about a millisecond).
-const SPINS_BEFORE_PARK: u32 = 1 << 16;
+/// Spin iterations (`spin_loop` hints, tens of cycles each) before a waiting
+/// thread starts yielding: some tens of microseconds, longer than the gap
+/// between two phases of a step.
+const SPINS: u32 = 1 << 11;
+/// `yield_now` calls after the spin before an idle worker parks (a
+/// millisecond or more).
+const YIELDS_BEFORE_PARK: u32 = 1 << 10;
+
+/// Wait step `n` of a waiting thread: spin, then yield.
+#[inline]
+fn backoff(n: u32) {
+    if n < SPINS {
+        std::hint::spin_loop();
+    } else {
+        thread::yield_now();
+    }
+}
 
 type Job = *const (dyn Fn(usize) + Sync);
 
@@ -92,8 +110,10 @@ impl WorkerPool {
         }
         let own = catch_unwind(AssertUnwindSafe(|| f(0)));
         let others = self.n_threads - 1;
+        let mut waited = 0u32;
         while self.shared.done.load(Ordering::Acquire) < others {
-            std::hint::spin_loop();
+            backoff(waited);
+            waited = waited.saturating_add(1);
         }
         if own.is_err() || self.shared.panicked.swap(false, Ordering::SeqCst) {
             panic!("a worker thread panicked during a parallel phase");
@@ -114,9 +134,9 @@ fn worker_loop(shared: &Shared, id: usize) {
             if shared.shutdown.load(Ordering::Acquire) {
                 return;
             }
-            if spins < SPINS_BEFORE_PARK {
+            if spins < SPINS + YIELDS_BEFORE_PARK {
+                backoff(spins);
                 spins += 1;
-                std::hint::spin_loop();
             } else {
                 shared.sleeping[id].store(true, Ordering::SeqCst);
                 if shared.epoch.load(Ordering::SeqCst) == seen
@@ -199,7 +219,10 @@ mod tests {
                 hits.fetch_add(1 << (16 * t), Ordering::Relaxed);
             });
         }
-        assert_eq!(hits.load(Ordering::Relaxed), 1000 + (1000 << 16) + (1000 << 32));
+        assert_eq!(
+            hits.load(Ordering::Relaxed),
+            1000 + (1000 << 16) + (1000 << 32)
+        );
     }
 
     #[test]

@@ -10,14 +10,26 @@
 //!    drag, second half kick, v(t + dt);
 //! 5. walls: contact forces summed over fixed blocks of grains, half kick.
 //!
-//! Phases 1, 3 and 4 run on a pool of persistent threads. Every sum of
-//! floating-point numbers runs in an order fixed by the data alone, never by
-//! the thread count: a run is bitwise the same on 1 and on 2 threads.
+//! Phases 1, 3 and 4 run on a pool of persistent threads. Inside [`run`],
+//! phase 1 of the next step is fused into phase 4 of the current one (the
+//! grains' kick and drift need only their own force), so a step costs two
+//! parallel phases; the state between calls is the same as unfused, bit for
+//! bit. Every sum of floating-point numbers runs in an order fixed by the
+//! data alone, never by the thread count: a run is bitwise the same on 1 and
+//! on 2 threads.
+//!
+//! For [`LinearSpringDashpot`] in 2D the pair forces come from a SIMD kernel
+//! (`pair_kernel`), whose scalar fallback gives the same bits.
+//!
+//! [`run`]: Simulation::run
 
 use crate::contact_law::{ContactLaw, ContactStatus, LinearSpringDashpot, PairKinematics};
 use crate::contacts::{ContactSet, PairLoad, Transitions};
 use crate::grains::GrainSet;
-use crate::math::{ang_cross, moment, AngVector, Vector, N_WALLS};
+use crate::math::{
+    ang_zero, spin_tangent, tangent_moment, tangent_of, tangent_vector, tangent_zero, AngVector,
+    Vector, N_WALLS,
+};
 use crate::pool::{split_range, SharedSlice, WorkerPool};
 use crate::walls::{ForceCommand, WallId, WallSet};
 
@@ -54,11 +66,30 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     pub wall_touch: Vec<u8>,
     pool: WorkerPool,
     block_wall_force: Vec<[f64; N_WALLS]>,
+    /// Use the SIMD pair kernel where there is one (else its scalar twin).
+    simd: bool,
+    walls_near: WallCandidates,
+}
+
+/// Walls each grain may touch before the next rebuild: bit `k` of `bits[i]`
+/// when grain `i` was within `r_i + skin` of wall `k` at its reference
+/// position. As long as no grain moves more than skin/2 from its reference
+/// (else the pair list and this are rebuilt) and no wall more than skin/2
+/// from `position`, the other grains cannot reach a wall. Checking only
+/// these changes no result: a skipped wall adds nothing.
+#[derive(Clone, Debug, Default)]
+struct WallCandidates {
+    bits: Vec<u8>,
+    /// Wall positions when `bits` was built.
+    position: [f64; N_WALLS],
+    /// `ContactSet::rebuilds` when `bits` was built.
+    rebuild: u64,
 }
 
 impl<L: ContactLaw> Simulation<L> {
     /// A simulation starting at time `t` with the given sets; evaluates the
     /// forces of the initial state.
+    #[allow(clippy::too_many_arguments)]
     pub fn new(
         grains: GrainSet,
         walls: WallSet,
@@ -85,10 +116,13 @@ impl<L: ContactLaw> Simulation<L> {
             origin_time: t,
             pool: WorkerPool::new(threads),
             block_wall_force: vec![[0.0; N_WALLS]; n.div_ceil(BLOCK)],
+            simd: true,
+            walls_near: WallCandidates::default(),
         };
         sim.contacts.rebuild(&sim.grains);
+        sim.update_wall_candidates();
         sim.pair_forces();
-        sim.grain_forces(false);
+        sim.grain_forces(false, false);
         sim.sum_wall_forces();
         sim
     }
@@ -114,6 +148,12 @@ impl<L: ContactLaw> Simulation<L> {
         self.pool.n_threads()
     }
 
+    /// Use the SIMD kernels where the CPU has them (the default), or force
+    /// their portable scalar fallback; both give the same bits.
+    pub fn set_simd(&mut self, enabled: bool) {
+        self.simd = enabled;
+    }
+
     /// Switch friction to `mu` with fresh (zero) tangential springs.
     pub fn set_friction(&mut self, mu: f64) {
         self.mu = mu;
@@ -127,36 +167,93 @@ impl<L: ContactLaw> Simulation<L> {
 
     /// Advance `n` steps.
     pub fn run(&mut self, n: u64) {
-        for _ in 0..n {
-            self.step();
+        if n == 0 {
+            return;
+        }
+        self.walls_kick_drift();
+        let mut max_disp2 = self.kick_drift();
+        for left in (0..n).rev() {
+            let half_skin = 0.5 * self.contacts.skin;
+            if max_disp2 > half_skin * half_skin {
+                self.contacts.rebuild(&self.grains);
+            }
+            self.update_wall_candidates();
+            self.pair_forces();
+            self.step += 1;
+            // All but the last step do the next step's kick and drift here.
+            let fused = left > 0;
+            max_disp2 = self.grain_forces(true, fused);
+            self.sum_wall_forces();
+            self.walls_kick();
+            if fused {
+                self.walls_kick_drift();
+            }
         }
     }
 
     /// Advance one time step.
     pub fn step(&mut self) {
-        let dt = self.dt;
-        let t = self.time();
+        self.run(1);
+    }
+
+    /// Walls: first half kick and drift, at the step's start time.
+    fn walls_kick_drift(&mut self) {
+        let (dt, t) = (self.dt, self.time());
         for k in 0..N_WALLS {
             if !self.walls.fixed[k] {
                 self.walls.velocity[k] += 0.5 * dt * self.walls.acceleration(k, t);
                 self.walls.position[k] += dt * self.walls.velocity[k];
             }
         }
-        let max_disp2 = self.kick_drift();
-        let half_skin = 0.5 * self.contacts.skin;
-        if max_disp2 > half_skin * half_skin {
-            self.contacts.rebuild(&self.grains);
-        }
-        self.pair_forces();
-        self.step += 1;
-        self.grain_forces(true);
-        self.sum_wall_forces();
-        let t = self.time();
+    }
+
+    /// Walls: second half kick, at the step's end time.
+    fn walls_kick(&mut self) {
+        let (dt, t) = (self.dt, self.time());
         for k in 0..N_WALLS {
             if !self.walls.fixed[k] {
                 self.walls.velocity[k] += 0.5 * dt * self.walls.acceleration(k, t);
             }
         }
+    }
+
+    /// Rebuild the wall candidates if the pair list was rebuilt or a wall
+    /// moved more than skin/2 since they were built.
+    fn update_wall_candidates(&mut self) {
+        let half_skin = 0.5 * self.contacts.skin;
+        let near = &mut self.walls_near;
+        let n = self.grains.len();
+        // (NaN positions count as moved.)
+        let moved = (0..N_WALLS).any(|k| {
+            let within = (self.walls.position[k] - near.position[k]).abs() <= half_skin;
+            !within
+        });
+        if !moved && near.rebuild == self.contacts.rebuilds && near.bits.len() == n {
+            return;
+        }
+        // 1% margin against rounding in the skin/2 tests.
+        let reach = 1.01 * self.contacts.skin;
+        let reference = &self.contacts.reference_position;
+        let wall = self.walls.position;
+        near.bits.clear();
+        near.bits.extend((0..n).map(|i| {
+            let (x, r) = (reference[i], self.grains.radius[i]);
+            let mut bits = self.wall_touch[i];
+            for (k, &w) in wall.iter().enumerate() {
+                let a = k / 2;
+                let depth = if k % 2 == 1 {
+                    x[a] + r - w
+                } else {
+                    w + r - x[a]
+                };
+                if depth > -reach {
+                    bits |= 1 << k;
+                }
+            }
+            bits
+        }));
+        near.position = wall;
+        near.rebuild = self.contacts.rebuilds;
     }
 
     /// Phase 1: v += dt/2 F/m, x += dt v. Returns the largest squared
@@ -167,7 +264,8 @@ impl<L: ContactLaw> Simulation<L> {
         let dt = self.dt;
         let g = &mut self.grains;
         let reference = &self.contacts.reference_position;
-        let (inv_mass, inv_inertia, force, torque) = (&g.inv_mass, &g.inv_inertia, &g.force, &g.torque);
+        let (inv_mass, inv_inertia, force, torque) =
+            (&g.inv_mass, &g.inv_inertia, &g.force, &g.torque);
         let position = SharedSlice::new(&mut g.position);
         let velocity = SharedSlice::new(&mut g.velocity);
         let omega = SharedSlice::new(&mut g.angular_velocity);
@@ -176,7 +274,13 @@ impl<L: ContactLaw> Simulation<L> {
         self.pool.run(|t| {
             let r = split_range(n, nt, t);
             // SAFETY: each thread takes its own range.
-            let (x, v, w) = unsafe { (position.range(r.clone()), velocity.range(r.clone()), omega.range(r.clone())) };
+            let (x, v, w) = unsafe {
+                (
+                    position.range(r.clone()),
+                    velocity.range(r.clone()),
+                    omega.range(r.clone()),
+                )
+            };
             let mut max2 = 0.0f64;
             for (k, i) in r.enumerate() {
                 v[k] += force[i] * (0.5 * dt * inv_mass[i]);
@@ -184,6 +288,7 @@ impl<L: ContactLaw> Simulation<L> {
                 x[k] += v[k] * dt;
                 max2 = max2.max((x[k] - reference[i]).norm_squared());
             }
+            // SAFETY: slot `t` is this thread's.
             unsafe { max_slots.range(t..t + 1)[0] = max2 };
         });
         max_per_thread.into_iter().fold(0.0, f64::max)
@@ -191,6 +296,30 @@ impl<L: ContactLaw> Simulation<L> {
 
     /// Phase 3: the force of every candidate pair, and status transitions.
     fn pair_forces(&mut self) {
+        #[cfg(feature = "dim2")]
+        if let Some(law) = self.law.as_linear_spring_dashpot() {
+            let c = crate::pair_kernel::Coefficients::new(law, self.mu, self.dt);
+            let g = &self.grains;
+            let grains = crate::pair_kernel::Grains {
+                position: &g.position,
+                velocity: &g.velocity,
+                omega: &g.angular_velocity,
+                radius: &g.radius,
+            };
+            let simd = self.simd;
+            for_pair_ranges(
+                &self.pool,
+                &mut self.contacts,
+                &mut self.transitions,
+                |pairs, tr| crate::pair_kernel::pair_forces(&c, grains, pairs, tr, simd),
+            );
+            return;
+        }
+        self.generic_pair_forces();
+    }
+
+    /// Phase 3 for any law and dimension.
+    fn generic_pair_forces(&mut self) {
         let nt = self.pool.n_threads();
         let (dt, mu) = (self.dt, self.mu);
         let law = &self.law;
@@ -206,7 +335,13 @@ impl<L: ContactLaw> Simulation<L> {
         self.pool.run(|t| {
             let r = split_range(n_pairs, nt, t);
             // SAFETY: each thread takes its own range of pairs.
-            let (spring, status, load) = unsafe { (spring.range(r.clone()), status.range(r.clone()), load.range(r.clone())) };
+            let (spring, status, load) = unsafe {
+                (
+                    spring.range(r.clone()),
+                    status.range(r.clone()),
+                    load.range(r.clone()),
+                )
+            };
             let mut tr = Transitions::default();
             for (k, p) in r.enumerate() {
                 let [i, j] = pairs[p];
@@ -220,19 +355,19 @@ impl<L: ContactLaw> Simulation<L> {
                     if old.is_touching() {
                         tr.record(old, ContactStatus::Open);
                         status[k] = ContactStatus::Open;
-                        spring[k] = Vector::zeros();
+                        spring[k] = tangent_zero();
                         load[k] = PairLoad::default();
                     }
                     continue;
                 }
                 let dist = dist2.sqrt();
-                let normal = d / dist;
+                let normal = d * (1.0 / dist);
                 let overlap = dist - rsum;
                 let vrel = g.velocity[i] - g.velocity[j];
                 let overlap_rate = vrel.dot(&normal);
                 let spin: AngVector = g.angular_velocity[i] * ri + g.angular_velocity[j] * rj;
-                let tangential_rate =
-                    (vrel - normal * overlap_rate) * (1.0 + overlap / rsum) - ang_cross(spin, normal);
+                let tangential_rate = tangent_of(&vrel, &normal) * (1.0 + overlap / rsum)
+                    - spin_tangent(spin, &normal);
                 let kin = PairKinematics {
                     normal,
                     overlap,
@@ -243,8 +378,8 @@ impl<L: ContactLaw> Simulation<L> {
                 tr.record(old, f.status);
                 status[k] = f.status;
                 load[k] = PairLoad {
-                    force: normal * f.normal + f.tangential,
-                    moment: moment(normal, f.tangential),
+                    force: normal * f.normal + tangent_vector(f.tangential, &normal),
+                    moment: tangent_moment(f.tangential, &normal),
                     normal_force: f.normal,
                 };
             }
@@ -257,87 +392,123 @@ impl<L: ContactLaw> Simulation<L> {
 
     /// Phase 4: total force on each grain (pairs, walls, drag), and with
     /// `kick` the second half kick. Also the walls' contact forces per block.
-    fn grain_forces(&mut self, kick: bool) {
+    /// With `drift` also the next step's phase 1 (exactly as [`kick_drift`]
+    /// would do it), returning the largest squared displacement since the
+    /// last rebuild (else 0).
+    ///
+    /// [`kick_drift`]: Self::kick_drift
+    fn grain_forces(&mut self, kick: bool, drift: bool) -> f64 {
         let n = self.grains.len();
         let nt = self.pool.n_threads();
         let n_blocks = self.block_wall_force.len();
-        let half_dt = if kick { 0.5 * self.dt } else { 0.0 };
+        let dt = self.dt;
+        let half_dt = if kick { 0.5 * dt } else { 0.0 };
         let law = &self.law;
         let walls = &self.walls;
         let contacts = &self.contacts;
+        let reference = &contacts.reference_position;
+        let near = &self.walls_near.bits;
         let damping = self.damping;
         let g = &mut self.grains;
-        let (radius, position, mass, inv_mass, inv_inertia) =
-            (&g.radius, &g.position, &g.mass, &g.inv_mass, &g.inv_inertia);
+        let (radius, mass, inv_mass, inv_inertia) =
+            (&g.radius, &g.mass, &g.inv_mass, &g.inv_inertia);
+        assert!(near.len() == n && reference.len() == n && contacts.first_start.len() == n + 1);
+        let position = SharedSlice::new(&mut g.position);
         let force = SharedSlice::new(&mut g.force);
         let torque = SharedSlice::new(&mut g.torque);
         let velocity = SharedSlice::new(&mut g.velocity);
         let omega = SharedSlice::new(&mut g.angular_velocity);
         let touch = SharedSlice::new(&mut self.wall_touch);
         let block_sums = SharedSlice::new(&mut self.block_wall_force);
-        let mut counts = vec![[0u64; 2]; nt];
+        let mut counts = vec![([0u64; 2], 0.0f64); nt];
         let count_slots = SharedSlice::new(&mut counts);
         self.pool.run(|t| {
             let blocks = split_range(n_blocks, nt, t);
             let r = blocks.start * BLOCK..(blocks.end * BLOCK).min(n);
-            // SAFETY: each thread takes its own blocks of grains.
-            let (force, torque, velocity, omega, touch, sums) = unsafe {
+            // SAFETY: each thread takes its own blocks of grains and its own slot.
+            let (position, force, torque, velocity, omega, touch, sums, slot) = unsafe {
                 (
+                    position.range(r.clone()),
                     force.range(r.clone()),
                     torque.range(r.clone()),
                     velocity.range(r.clone()),
                     omega.range(r.clone()),
                     touch.range(r.clone()),
                     block_sums.range(blocks.clone()),
+                    &mut count_slots.range(t..t + 1)[0],
                 )
             };
             let mut wall_counts = [0u64; 2];
+            let mut max2 = 0.0f64;
             for s in sums.iter_mut() {
                 *s = [0.0; N_WALLS];
             }
             for (k, i) in r.clone().enumerate() {
-                let (mut f, m, touching) = contacts.gather(i);
+                let (mut f, m) = gather(contacts, i);
                 let ri = radius[i];
                 let tq = m * -ri;
-                let x = position[i];
+                let x = position[k];
                 let v = velocity[k];
-                // Frictionless wall contacts: normal force only.
+                // Frictionless wall contacts, normal force only, for the walls
+                // within reach of this grain.
                 let mut bits = 0u8;
-                let sum = &mut sums[k / BLOCK];
-                for (w, sum_w) in sum.iter_mut().enumerate() {
-                    let a = w / 2;
-                    let (depth, depth_rate) = if w % 2 == 1 {
-                        (x[a] + ri - walls.position[w], v[a] - walls.velocity[w])
-                    } else {
-                        (walls.position[w] + ri - x[a], walls.velocity[w] - v[a])
-                    };
-                    if depth > 0.0 {
-                        let fw = law.wall_force(depth, depth_rate);
-                        f[a] += WallId(w).inward() * fw;
-                        *sum_w += fw;
-                        bits |= 1 << w;
+                let candidates = near[i];
+                if candidates != 0 {
+                    let sum = &mut sums[k / BLOCK];
+                    for (w, sum_w) in sum.iter_mut().enumerate() {
+                        if candidates & (1 << w) == 0 {
+                            continue;
+                        }
+                        let a = w / 2;
+                        let (depth, depth_rate) = if w % 2 == 1 {
+                            (x[a] + ri - walls.position[w], v[a] - walls.velocity[w])
+                        } else {
+                            (walls.position[w] + ri - x[a], walls.velocity[w] - v[a])
+                        };
+                        if depth > 0.0 {
+                            let fw = law.wall_force(depth, depth_rate);
+                            f[a] += WallId(w).inward() * fw;
+                            *sum_w += fw;
+                            bits |= 1 << w;
+                        }
                     }
                 }
                 let old = touch[k];
-                wall_counts[0] += u64::from((bits & !old).count_ones());
-                wall_counts[1] += u64::from((old & !bits).count_ones());
-                touch[k] = bits;
+                if (old | bits) != 0 {
+                    wall_counts[0] += u64::from((bits & !old).count_ones());
+                    wall_counts[1] += u64::from((old & !bits).count_ones());
+                    touch[k] = bits;
+                }
                 match damping {
+                    GrainDamping::None => {}
                     GrainDamping::Global(rate) => f -= v * (rate * mass[i]),
-                    GrainDamping::Contactless(rate) if !touching && bits == 0 => f -= v * (rate * mass[i]),
-                    _ => {}
+                    GrainDamping::Contactless(rate) => {
+                        if bits == 0 && !touches_any(contacts, i) {
+                            f -= v * (rate * mass[i]);
+                        }
+                    }
                 }
                 force[k] = f;
                 torque[k] = tq;
                 velocity[k] += f * (half_dt * inv_mass[i]);
                 omega[k] += tq * (half_dt * inv_inertia[i]);
+                if drift {
+                    // Next step's phase 1, with the same expressions.
+                    velocity[k] += f * (0.5 * dt * inv_mass[i]);
+                    omega[k] += tq * (0.5 * dt * inv_inertia[i]);
+                    position[k] += velocity[k] * dt;
+                    max2 = max2.max((position[k] - reference[i]).norm_squared());
+                }
             }
-            unsafe { count_slots.range(t..t + 1)[0] = wall_counts };
+            *slot = (wall_counts, max2);
         });
-        for c in &counts {
+        let mut max2 = 0.0f64;
+        for (c, m) in &counts {
             self.transitions.wall[0] += c[0];
             self.transitions.wall[1] += c[1];
+            max2 = max2.max(*m);
         }
+        max2
     }
 
     /// Phase 5: the grains' push on each wall, summed block by block.
@@ -349,5 +520,245 @@ impl<L: ContactLaw> Simulation<L> {
             }
         }
         self.walls.contact_force = total;
+    }
+}
+
+/// Sum of the loads on grain `i` over its pairs in a fixed order: pairs
+/// where it is first, then where it is second (as [`ContactSet::gather`]).
+#[inline(always)]
+fn gather(c: &ContactSet, i: usize) -> (Vector, AngVector) {
+    let mut f = Vector::zeros();
+    let mut m = ang_zero();
+    for l in &c.load[c.first_start[i] as usize..c.first_start[i + 1] as usize] {
+        f += l.force;
+        m += l.moment;
+    }
+    for &p in &c.second_pairs[c.second_start[i] as usize..c.second_start[i + 1] as usize] {
+        let l = &c.load[p as usize];
+        f -= l.force;
+        m += l.moment;
+    }
+    (f, m)
+}
+
+/// Whether grain `i` has a touching grain-grain contact.
+fn touches_any(c: &ContactSet, i: usize) -> bool {
+    let first = c.first_start[i] as usize..c.first_start[i + 1] as usize;
+    let second = &c.second_pairs[c.second_start[i] as usize..c.second_start[i + 1] as usize];
+    c.status[first].iter().any(|s| s.is_touching())
+        || second.iter().any(|&p| c.status[p as usize].is_touching())
+}
+
+/// Run `f` on each thread's range of pairs, then add up the transitions.
+#[cfg(feature = "dim2")]
+fn for_pair_ranges<F>(pool: &WorkerPool, c: &mut ContactSet, transitions: &mut Transitions, f: F)
+where
+    F: Fn(crate::pair_kernel::Pairs, &mut Transitions) + Sync,
+{
+    let nt = pool.n_threads();
+    let pairs = &c.pairs;
+    let n_pairs = pairs.len();
+    assert!(c.spring.len() == n_pairs && c.status.len() == n_pairs && c.load.len() == n_pairs);
+    let spring = SharedSlice::new(&mut c.spring);
+    let status = SharedSlice::new(&mut c.status);
+    let load = SharedSlice::new(&mut c.load);
+    let mut counts = vec![Transitions::default(); nt];
+    let count_slots = SharedSlice::new(&mut counts);
+    pool.run(|t| {
+        let r = split_range(n_pairs, nt, t);
+        // SAFETY: each thread takes its own range of pairs and its own slot.
+        let (spring, status, load, tr) = unsafe {
+            (
+                spring.range(r.clone()),
+                status.range(r.clone()),
+                load.range(r.clone()),
+                &mut count_slots.range(t..t + 1)[0],
+            )
+        };
+        let p = crate::pair_kernel::Pairs {
+            pairs: &pairs[r],
+            spring,
+            status,
+            load,
+        };
+        f(p, tr);
+    });
+    for tr in &counts {
+        transitions.add(tr);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::N_WALLS;
+    use crate::params::SimParams;
+    use crate::preparation::{contact_law, gas, time_step};
+
+    /// A law that is a linear spring-dashpot but not known as one: it takes
+    /// the generic pair-force path.
+    #[derive(Clone)]
+    struct Generic(LinearSpringDashpot);
+
+    impl ContactLaw for Generic {
+        fn pair_force(
+            &self,
+            k: &PairKinematics,
+            spring: &mut crate::math::Tangent,
+            mu: f64,
+            dt: f64,
+        ) -> crate::contact_law::PairForce {
+            self.0.pair_force(k, spring, mu, dt)
+        }
+        fn wall_force(&self, depth: f64, depth_rate: f64) -> f64 {
+            self.0.wall_force(depth, depth_rate)
+        }
+        fn pair_energy(&self, overlap: f64, spring: &crate::math::Tangent) -> f64 {
+            self.0.pair_energy(overlap, spring)
+        }
+        fn wall_energy(&self, depth: f64) -> f64 {
+            self.0.wall_energy(depth)
+        }
+    }
+
+    /// A crowded gas: grains of the usual gas, radii blown up by 1.2 and walls pushed
+    /// hard, so that
+    /// many overlap, friction on. Within a few thousand steps contacts
+    /// close, slide, open, grains hit walls and the pair list is rebuilt.
+    fn crowded<L: ContactLaw>(
+        threads: usize,
+        law: impl Fn(LinearSpringDashpot) -> L,
+    ) -> Simulation<L> {
+        let params = SimParams {
+            n: 700,
+            seed: 5,
+            ..Default::default()
+        };
+        let (g, mut walls, _, _) = gas(&params);
+        walls.command = [ForceCommand::constant(40.0); N_WALLS];
+        let radius = g.radius.iter().map(|r| 1.2 * r).collect();
+        let mut grains = GrainSet::new(radius, g.position.clone(), params.density);
+        grains.velocity = g.velocity.clone();
+        let lsd = contact_law(&params, grains.m_mean());
+        let dt = time_step(&params, grains.m_min());
+        let skin = params.skin_factor * grains.r_max();
+        Simulation::new(grains, walls, law(lsd), 0.25, dt, skin, 0.0, threads)
+    }
+
+    fn state<L: ContactLaw>(sim: &Simulation<L>) -> Vec<u64> {
+        let g = &sim.grains;
+        let mut bits = Vec::new();
+        for i in 0..g.len() {
+            bits.extend(
+                g.position[i]
+                    .iter()
+                    .chain(g.velocity[i].iter())
+                    .chain(g.force[i].iter())
+                    .map(|x| x.to_bits()),
+            );
+            bits.extend(
+                crate::math::ang_components(&g.angular_velocity[i])
+                    .iter()
+                    .map(|x| x.to_bits()),
+            );
+        }
+        for s in &sim.contacts.spring {
+            #[cfg(feature = "dim2")]
+            bits.push(s.to_bits());
+            #[cfg(feature = "dim3")]
+            bits.extend(s.iter().map(|x| x.to_bits()));
+        }
+        bits.extend(sim.contacts.status.iter().map(|&s| s as u64));
+        bits.extend(
+            sim.walls
+                .position
+                .iter()
+                .chain(&sim.walls.velocity)
+                .map(|x| x.to_bits()),
+        );
+        bits.extend(sim.transitions.pair.iter().chain(&sim.transitions.wall));
+        bits.extend(sim.wall_touch.iter().map(|&b| u64::from(b)));
+        bits
+    }
+
+    /// 1 and 2 threads, SIMD and scalar kernels, `run(n)` and `n` single
+    /// steps: all the same bits. (Phases split work differently in each.)
+    #[test]
+    fn runs_are_bitwise_identical_across_threads_and_kernels() {
+        let steps = 3000;
+        let mut reference = crowded(1, |l| l);
+        reference.set_simd(false);
+        reference.damping = GrainDamping::Contactless(2.0);
+        reference.run(steps / 2);
+        reference.damping = GrainDamping::None;
+        reference.run(steps / 2);
+        let (m, ms) = reference.contacts.count_touching();
+        let tr = reference.transitions;
+        assert!(m > 200 && ms > 0, "contacts {m}, sliding {ms}");
+        // (Closed contacts here rarely open without sliding first.)
+        assert!(
+            tr.pair.iter().filter(|&&c| c > 0).count() >= 5 && tr.wall.iter().all(|&c| c > 0),
+            "{tr:?}"
+        );
+        assert!(reference.contacts.rebuilds > 2);
+        let expected = state(&reference);
+        for (threads, simd, single_steps) in [
+            (1, true, false),
+            (2, true, false),
+            (2, false, false),
+            (3, true, true),
+        ] {
+            let mut sim = crowded(threads, |l| l);
+            sim.set_simd(simd);
+            sim.damping = GrainDamping::Contactless(2.0);
+            let advance = |sim: &mut Simulation, n: u64| {
+                if single_steps {
+                    (0..n).for_each(|_| sim.step())
+                } else {
+                    sim.run(n)
+                }
+            };
+            advance(&mut sim, steps / 2);
+            sim.damping = GrainDamping::None;
+            advance(&mut sim, steps / 2);
+            assert!(
+                state(&sim) == expected,
+                "threads {threads}, simd {simd}, single steps {single_steps}"
+            );
+        }
+    }
+
+    /// The specialised kernel against the generic path of the contact law:
+    /// the same physics, up to rounding.
+    #[test]
+    fn kernel_matches_generic_law() {
+        let mut fast = crowded(1, |l| l);
+        let mut generic = crowded(1, Generic);
+        fast.run(300);
+        generic.run(300);
+        let g = &generic.grains;
+        for (i, (x, y)) in fast.grains.velocity.iter().zip(&g.velocity).enumerate() {
+            assert!(
+                (x - y).norm() <= 1e-9 * (1.0 + y.norm()),
+                "grain {i}: {x} vs {y}"
+            );
+        }
+        for (i, (x, y)) in fast
+            .contacts
+            .load
+            .iter()
+            .zip(&generic.contacts.load)
+            .enumerate()
+        {
+            assert!(
+                (x.force - y.force).norm() <= 1e-8 * (1.0 + y.force.norm()),
+                "pair {i}"
+            );
+        }
+        assert_eq!(fast.contacts.status, generic.contacts.status);
+        assert_eq!(fast.transitions, generic.transitions);
+        for k in 0..N_WALLS {
+            assert!((fast.walls.position[k] - generic.walls.position[k]).abs() < 1e-12);
+        }
     }
 }
