@@ -345,14 +345,15 @@ def compare(p: L.Packing, A: list[dict], B: list[dict], names=("engine", "LAMMPS
 # Wall law check
 # ---------------------------------------------------------------------------
 
-def wall_law_check(workdir: str) -> bool:
+def wall_law_check(workdir: str, dem: str | None = None) -> tuple[bool, bool]:
     """Four spinning disks thrown at the four walls of an otherwise empty box,
     one at rest touching a wall, one resting in a wall corner: LAMMPS (fix
     wall/gran granular hooke, velocity damping, mu = 0, limit_damping) must
     reproduce the engine's wall law F = max(0, kn (r - d) - gamma_n v_n) (the
     numpy reference) to rounding -- the rebound (elastic + damped, with the
     clipping of attractive damping at the end of the contact) and the spin,
-    which a frictionless wall cannot change."""
+    which a frictionless wall cannot change. With `dem`, the engine runs the
+    same disks too. Returns (LAMMPS ok, engine ok)."""
     r = np.array([0.05, 0.04, 0.06, 0.045, 0.05, 0.05])
     x = np.array([[0.2, 0.5], [0.8, 0.5], [0.5, 0.2], [0.5, 0.8], [0.3, 0.0505], [0.949, 0.951]])
     v = np.array([[-1.0, 0.1], [0.7, -0.05], [0.02, -0.9], [0.0, 1.2], [0.0, 0.0], [0.0, 0.0]])
@@ -374,7 +375,23 @@ def wall_law_check(workdir: str) -> bool:
     print(f"wall law check (LAMMPS fix wall/gran vs max(0, kn(r-d) - gamma_n v_n)): "
           f"max dx/r_min={err:.2e}, max dv={errv:.2e}, spin change={spin:.1e}, "
           f"all thrown disks rebounded={bool(rebound)}: {'OK' if ok else 'FAILED'}")
-    return ok
+    if dem and ok:
+        # the same six disks through the engine (fixed walls): its wall law
+        # against LAMMPS's directly (no grain-grain contact here, so the
+        # overlap factor and lever arm play no part: agreement to rounding)
+        path = os.path.join(workdir, "wall_law", "packing.json")
+        L.save_packing(p, path)
+        eng = engine_records(dem, path, steps, every, os.path.join(workdir, "wall_law", "engine_traj.json"))
+        bs = {r["step"]: r for r in lam}
+        common = [(a, bs[a["step"]]) for a in eng if a["step"] in bs]
+        e_x = max(np.abs(a["position"] - b["position"]).max() for a, b in common) / r.min()
+        e_v = max(np.abs(a["velocity"] - b["velocity"]).max() for a, b in common)
+        e_w = max(np.abs(a["angular_velocity"] - b["angular_velocity"]).max() for a, b in common)
+        ok_e = len(common) == len(lam) and e_x < 1e-9 and e_v < 1e-9 and e_w < 1e-12
+        print(f"wall law, engine vs LAMMPS: max dx/r_min={e_x:.2e}, max dv={e_v:.2e}, "
+              f"max dw={e_w:.1e}: {'OK' if ok_e else 'DIFFERENT'}")
+        return ok, ok_e
+    return ok, True
 
 
 # ---------------------------------------------------------------------------
@@ -417,8 +434,12 @@ def main():
     os.makedirs(a.workdir, exist_ok=True)
 
     print(f"LAMMPS: {L.lammps_binary()}")
-    if not wall_law_check(a.workdir):
+    lmp_ok, eng_ok = wall_law_check(a.workdir, None if a.self_test else dem_binary(a.dem))
+    if not lmp_ok:
         sys.exit(2)
+    if not eng_ok:
+        print("the engine's wall law differs from LAMMPS's")
+        sys.exit(1)
 
     # --- the packing
     if a.packing:
