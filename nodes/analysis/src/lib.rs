@@ -22,6 +22,7 @@
 pub mod dimension;
 pub mod kernel;
 pub mod network;
+pub mod precursor;
 pub mod report;
 pub mod solve;
 pub mod stiffness;
