@@ -69,7 +69,24 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     /// Use the SIMD pair kernel where there is one (else its scalar twin).
     simd: bool,
     walls_near: WallCandidates,
+    slots: GatherSlots,
 }
+
+/// The pairs of each grain in gather order, rebuilt with the pair list:
+/// `entries[start[i]..start[i + 1]]` are the pairs where grain `i` is first,
+/// then those where it is second (flagged with [`SECOND`]), so the gather is
+/// one branch-free loop. Every entry is below `n_pairs` (checked when built).
+#[derive(Clone, Debug, Default)]
+struct GatherSlots {
+    start: Vec<u32>,
+    entries: Vec<u32>,
+    n_pairs: usize,
+    /// `ContactSet::rebuilds` when built.
+    rebuild: u64,
+}
+
+/// Flag of a gather entry whose grain is the pair's second (gets -F).
+const SECOND: u32 = 1 << 31;
 
 /// Walls each grain may touch before the next rebuild: bit `k` of `bits[i]`
 /// when grain `i` was within `r_i + skin` of wall `k` at its reference
@@ -118,9 +135,11 @@ impl<L: ContactLaw> Simulation<L> {
             block_wall_force: vec![[0.0; N_WALLS]; n.div_ceil(BLOCK)],
             simd: true,
             walls_near: WallCandidates::default(),
+            slots: GatherSlots::default(),
         };
         sim.contacts.rebuild(&sim.grains);
         sim.update_wall_candidates();
+        sim.update_gather_slots();
         sim.pair_forces();
         sim.grain_forces(false, false);
         sim.sum_wall_forces();
@@ -171,18 +190,18 @@ impl<L: ContactLaw> Simulation<L> {
             return;
         }
         self.walls_kick_drift();
-        let mut max_disp2 = self.kick_drift();
+        let mut moved_far = self.kick_drift();
         for left in (0..n).rev() {
-            let half_skin = 0.5 * self.contacts.skin;
-            if max_disp2 > half_skin * half_skin {
+            if moved_far {
                 self.contacts.rebuild(&self.grains);
             }
             self.update_wall_candidates();
+            self.update_gather_slots();
             self.pair_forces();
             self.step += 1;
             // All but the last step do the next step's kick and drift here.
             let fused = left > 0;
-            max_disp2 = self.grain_forces(true, fused);
+            moved_far = self.grain_forces(true, fused);
             self.sum_wall_forces();
             self.walls_kick();
             if fused {
@@ -194,6 +213,13 @@ impl<L: ContactLaw> Simulation<L> {
     /// Advance one time step.
     pub fn step(&mut self) {
         self.run(1);
+    }
+
+    /// (skin/2)^2: a grain farther than this from its reference position
+    /// calls for a rebuild.
+    fn half_skin_squared(&self) -> f64 {
+        let half_skin = 0.5 * self.contacts.skin;
+        half_skin * half_skin
     }
 
     /// Walls: first half kick and drift, at the step's start time.
@@ -256,9 +282,40 @@ impl<L: ContactLaw> Simulation<L> {
         near.rebuild = self.contacts.rebuilds;
     }
 
-    /// Phase 1: v += dt/2 F/m, x += dt v. Returns the largest squared
-    /// displacement since the last rebuild.
-    fn kick_drift(&mut self) -> f64 {
+    /// Rebuild the gather slots if the pair list changed.
+    fn update_gather_slots(&mut self) {
+        let c = &self.contacts;
+        let n = self.grains.len();
+        let sl = &mut self.slots;
+        if sl.rebuild == c.rebuilds && sl.n_pairs == c.pairs.len() && sl.start.len() == n + 1 {
+            return;
+        }
+        let n_pairs = c.pairs.len();
+        assert!(n_pairs < SECOND as usize, "too many pairs");
+        sl.start.clear();
+        sl.entries.clear();
+        sl.start.push(0);
+        for i in 0..n {
+            let first = c.first_start[i]..c.first_start[i + 1];
+            let second =
+                &c.second_pairs[c.second_start[i] as usize..c.second_start[i + 1] as usize];
+            sl.entries.extend(first);
+            sl.entries.extend(second.iter().map(|&p| p | SECOND));
+            sl.start.push(sl.entries.len() as u32);
+        }
+        // The gather indexes `load` unchecked: every entry must be in range.
+        assert!(sl
+            .entries
+            .iter()
+            .all(|&e| ((e & !SECOND) as usize) < n_pairs));
+        sl.n_pairs = n_pairs;
+        sl.rebuild = c.rebuilds;
+    }
+
+    /// Phase 1: v += dt/2 F/m, x += dt v. Returns whether a grain moved
+    /// more than skin/2 since the last rebuild.
+    fn kick_drift(&mut self) -> bool {
+        let limit = self.half_skin_squared();
         let n = self.grains.len();
         let nt = self.pool.n_threads();
         let dt = self.dt;
@@ -269,8 +326,8 @@ impl<L: ContactLaw> Simulation<L> {
         let position = SharedSlice::new(&mut g.position);
         let velocity = SharedSlice::new(&mut g.velocity);
         let omega = SharedSlice::new(&mut g.angular_velocity);
-        let mut max_per_thread = vec![0.0f64; nt];
-        let max_slots = SharedSlice::new(&mut max_per_thread);
+        let mut far_per_thread = vec![false; nt];
+        let far_slots = SharedSlice::new(&mut far_per_thread);
         self.pool.run(|t| {
             let r = split_range(n, nt, t);
             // SAFETY: each thread takes its own range.
@@ -281,17 +338,17 @@ impl<L: ContactLaw> Simulation<L> {
                     omega.range(r.clone()),
                 )
             };
-            let mut max2 = 0.0f64;
+            let mut far = false;
             for (k, i) in r.enumerate() {
                 v[k] += force[i] * (0.5 * dt * inv_mass[i]);
                 w[k] += torque[i] * (0.5 * dt * inv_inertia[i]);
                 x[k] += v[k] * dt;
-                max2 = max2.max((x[k] - reference[i]).norm_squared());
+                far |= (x[k] - reference[i]).norm_squared() > limit;
             }
             // SAFETY: slot `t` is this thread's.
-            unsafe { max_slots.range(t..t + 1)[0] = max2 };
+            unsafe { far_slots.range(t..t + 1)[0] = far };
         });
-        max_per_thread.into_iter().fold(0.0, f64::max)
+        far_per_thread.contains(&true)
     }
 
     /// Phase 3: the force of every candidate pair, and status transitions.
@@ -393,16 +450,17 @@ impl<L: ContactLaw> Simulation<L> {
     /// Phase 4: total force on each grain (pairs, walls, drag), and with
     /// `kick` the second half kick. Also the walls' contact forces per block.
     /// With `drift` also the next step's phase 1 (exactly as [`kick_drift`]
-    /// would do it), returning the largest squared displacement since the
-    /// last rebuild (else 0).
+    /// would do it), returning whether a grain moved more than skin/2 since
+    /// the last rebuild (else false).
     ///
     /// [`kick_drift`]: Self::kick_drift
-    fn grain_forces(&mut self, kick: bool, drift: bool) -> f64 {
+    fn grain_forces(&mut self, kick: bool, drift: bool) -> bool {
         let n = self.grains.len();
         let nt = self.pool.n_threads();
         let n_blocks = self.block_wall_force.len();
         let dt = self.dt;
         let half_dt = if kick { 0.5 * dt } else { 0.0 };
+        let limit = self.half_skin_squared();
         let law = &self.law;
         let walls = &self.walls;
         let contacts = &self.contacts;
@@ -412,7 +470,10 @@ impl<L: ContactLaw> Simulation<L> {
         let g = &mut self.grains;
         let (radius, mass, inv_mass, inv_inertia) =
             (&g.radius, &g.mass, &g.inv_mass, &g.inv_inertia);
-        assert!(near.len() == n && reference.len() == n && contacts.first_start.len() == n + 1);
+        let slots = &self.slots;
+        let load = &contacts.load;
+        assert!(near.len() == n && reference.len() == n && slots.start.len() == n + 1);
+        assert_eq!(slots.n_pairs, load.len());
         let position = SharedSlice::new(&mut g.position);
         let force = SharedSlice::new(&mut g.force);
         let torque = SharedSlice::new(&mut g.torque);
@@ -420,7 +481,7 @@ impl<L: ContactLaw> Simulation<L> {
         let omega = SharedSlice::new(&mut g.angular_velocity);
         let touch = SharedSlice::new(&mut self.wall_touch);
         let block_sums = SharedSlice::new(&mut self.block_wall_force);
-        let mut counts = vec![([0u64; 2], 0.0f64); nt];
+        let mut counts = vec![([0u64; 2], false); nt];
         let count_slots = SharedSlice::new(&mut counts);
         self.pool.run(|t| {
             let blocks = split_range(n_blocks, nt, t);
@@ -439,39 +500,41 @@ impl<L: ContactLaw> Simulation<L> {
                 )
             };
             let mut wall_counts = [0u64; 2];
-            let mut max2 = 0.0f64;
+            let mut far = false;
             for s in sums.iter_mut() {
                 *s = [0.0; N_WALLS];
             }
-            for (k, i) in r.clone().enumerate() {
-                let (mut f, m) = gather(contacts, i);
-                let ri = radius[i];
+            // Everything per grain sliced to this thread's range: indexed by
+            // `k` with the bounds checks hoisted.
+            let m0 = r.len();
+            let (radius, mass) = (&radius[r.clone()], &mass[r.clone()]);
+            let (inv_mass, inv_inertia) = (&inv_mass[r.clone()], &inv_inertia[r.clone()]);
+            let (near, reference) = (&near[r.clone()], &reference[r.clone()]);
+            let start = &slots.start[r.start..r.end + 1];
+            assert!(radius.len() == m0 && position.len() == m0 && start.len() == m0 + 1);
+            for k in 0..m0 {
+                // Gather in a fixed order; -F for the pair's second grain
+                // (a product with -1 is exact: the same bits as f -= F).
+                let mut f = Vector::zeros();
+                let mut m = ang_zero();
+                for &e in &slots.entries[start[k] as usize..start[k + 1] as usize] {
+                    // SAFETY: entries are below `n_pairs == load.len()` (checked
+                    // when the slots were built and before this phase).
+                    let l = unsafe { load.get_unchecked((e & !SECOND) as usize) };
+                    f += l.force * SIGN[(e >> 31) as usize];
+                    m += l.moment;
+                }
+                let ri = radius[k];
                 let tq = m * -ri;
                 let x = position[k];
                 let v = velocity[k];
-                // Frictionless wall contacts, normal force only, for the walls
-                // within reach of this grain.
+                // Frictionless wall contacts for the few grains within reach
+                // of a wall (out of line: `f` stays in registers here).
                 let mut bits = 0u8;
-                let candidates = near[i];
+                let candidates = near[k];
                 if candidates != 0 {
-                    let sum = &mut sums[k / BLOCK];
-                    for (w, sum_w) in sum.iter_mut().enumerate() {
-                        if candidates & (1 << w) == 0 {
-                            continue;
-                        }
-                        let a = w / 2;
-                        let (depth, depth_rate) = if w % 2 == 1 {
-                            (x[a] + ri - walls.position[w], v[a] - walls.velocity[w])
-                        } else {
-                            (walls.position[w] + ri - x[a], walls.velocity[w] - v[a])
-                        };
-                        if depth > 0.0 {
-                            let fw = law.wall_force(depth, depth_rate);
-                            f[a] += WallId(w).inward() * fw;
-                            *sum_w += fw;
-                            bits |= 1 << w;
-                        }
-                    }
+                    (f, bits) =
+                        wall_contacts(law, walls, candidates, f, x, v, ri, &mut sums[k / BLOCK]);
                 }
                 let old = touch[k];
                 if (old | bits) != 0 {
@@ -481,34 +544,35 @@ impl<L: ContactLaw> Simulation<L> {
                 }
                 match damping {
                     GrainDamping::None => {}
-                    GrainDamping::Global(rate) => f -= v * (rate * mass[i]),
+                    GrainDamping::Global(rate) => f -= v * (rate * mass[k]),
                     GrainDamping::Contactless(rate) => {
-                        if bits == 0 && !touches_any(contacts, i) {
-                            f -= v * (rate * mass[i]);
+                        if bits == 0 && !touches_any(contacts, r.start + k) {
+                            f -= v * (rate * mass[k]);
                         }
                     }
                 }
                 force[k] = f;
                 torque[k] = tq;
-                velocity[k] += f * (half_dt * inv_mass[i]);
-                omega[k] += tq * (half_dt * inv_inertia[i]);
+                velocity[k] += f * (half_dt * inv_mass[k]);
+                omega[k] += tq * (half_dt * inv_inertia[k]);
                 if drift {
                     // Next step's phase 1, with the same expressions.
-                    velocity[k] += f * (0.5 * dt * inv_mass[i]);
-                    omega[k] += tq * (0.5 * dt * inv_inertia[i]);
+                    velocity[k] += f * (0.5 * dt * inv_mass[k]);
+                    omega[k] += tq * (0.5 * dt * inv_inertia[k]);
                     position[k] += velocity[k] * dt;
-                    max2 = max2.max((position[k] - reference[i]).norm_squared());
+                    // (An OR, not a running max: no loop-carried latency.)
+                    far |= (position[k] - reference[k]).norm_squared() > limit;
                 }
             }
-            *slot = (wall_counts, max2);
+            *slot = (wall_counts, far);
         });
-        let mut max2 = 0.0f64;
-        for (c, m) in &counts {
+        let mut far = false;
+        for (c, f) in &counts {
             self.transitions.wall[0] += c[0];
             self.transitions.wall[1] += c[1];
-            max2 = max2.max(*m);
+            far |= f;
         }
-        max2
+        far
     }
 
     /// Phase 5: the grains' push on each wall, summed block by block.
@@ -523,22 +587,43 @@ impl<L: ContactLaw> Simulation<L> {
     }
 }
 
-/// Sum of the loads on grain `i` over its pairs in a fixed order: pairs
-/// where it is first, then where it is second (as [`ContactSet::gather`]).
-#[inline(always)]
-fn gather(c: &ContactSet, i: usize) -> (Vector, AngVector) {
-    let mut f = Vector::zeros();
-    let mut m = ang_zero();
-    for l in &c.load[c.first_start[i] as usize..c.first_start[i + 1] as usize] {
-        f += l.force;
-        m += l.moment;
+/// Factor of a pair's load on its first and on its second grain.
+const SIGN: [f64; 2] = [1.0, -1.0];
+
+/// Add the normal forces of the walls in `candidates` that grain at `x`,
+/// speed `v`, radius `r` touches to `f` and to the block sums `sum`; returns
+/// the new force and the bits of the walls touched.
+#[allow(clippy::too_many_arguments)]
+#[inline(never)]
+fn wall_contacts<L: ContactLaw>(
+    law: &L,
+    walls: &WallSet,
+    candidates: u8,
+    mut f: Vector,
+    x: Vector,
+    v: Vector,
+    r: f64,
+    sum: &mut [f64; N_WALLS],
+) -> (Vector, u8) {
+    let mut bits = 0u8;
+    for (w, sum_w) in sum.iter_mut().enumerate() {
+        if candidates & (1 << w) == 0 {
+            continue;
+        }
+        let a = w / 2;
+        let (depth, depth_rate) = if w % 2 == 1 {
+            (x[a] + r - walls.position[w], v[a] - walls.velocity[w])
+        } else {
+            (walls.position[w] + r - x[a], walls.velocity[w] - v[a])
+        };
+        if depth > 0.0 {
+            let fw = law.wall_force(depth, depth_rate);
+            f[a] += WallId(w).inward() * fw;
+            *sum_w += fw;
+            bits |= 1 << w;
+        }
     }
-    for &p in &c.second_pairs[c.second_start[i] as usize..c.second_start[i + 1] as usize] {
-        let l = &c.load[p as usize];
-        f -= l.force;
-        m += l.moment;
-    }
-    (f, m)
+    (f, bits)
 }
 
 /// Whether grain `i` has a touching grain-grain contact.
