@@ -22,6 +22,7 @@ pub(crate) struct Coefficients {
     gamma_t: f64,
     mu: f64,
     dt: f64,
+    inv_kt: f64,
     /// `1 - SLIDING_TOLERANCE`: the trial force slides at `|F_t|^2 >= cap^2` times this.
     slide: f64,
 }
@@ -35,6 +36,7 @@ impl Coefficients {
             gamma_t: law.gamma_t,
             mu,
             dt,
+            inv_kt: 1.0 / law.kt,
             slide: 1.0 - SLIDING_TOLERANCE,
         }
     }
@@ -141,15 +143,19 @@ fn one_pair(
         *load = PairLoad::default();
         return;
     }
+    // One square root and one division per pair (the divider is the
+    // bottleneck): q = 1/(|d| (r_i + r_j)) gives both 1/|d| and
+    // 1 + D_n/(r_i + r_j) = |d|/(r_i + r_j) = |d|^2 q.
     let dist = d2.sqrt();
-    let inv = 1.0 / dist;
+    let q = 1.0 / (dist * rsum);
+    let inv = q * rsum;
     let (nx, ny) = (dx * inv, dy * inv);
     let overlap = dist - rsum;
     let (vx, vy) = (vi.x - vj.x, vi.y - vj.y);
     let overlap_rate = vx * nx + vy * ny;
     let spin = wi * ri + wj * rj;
-    // [2.4] along t = (-n_y, n_x); 1 + D_n/(r_i + r_j) = |x_i - x_j|/(r_i + r_j).
-    let rate = (nx * vy - ny * vx) * (dist / rsum) - spin;
+    // [2.4] along t = (-n_y, n_x).
+    let rate = (nx * vy - ny * vx) * (d2 * q) - spin;
     let fn_trial = c.neg_kn * overlap - c.gamma_n * overlap_rate;
     let normal = if fn_trial > 0.0 { fn_trial } else { 0.0 };
     let mut s = *spring + rate * c.dt;
@@ -158,8 +164,9 @@ fn one_pair(
     let cap = c.mu * normal;
     let sliding = trial2 >= cap * cap * c.slide && trial2 > 0.0;
     let ft = if sliding {
-        let ft = trial * (cap / trial2.sqrt());
-        s = -(ft + rate * c.gamma_t) / c.kt;
+        // In 2D F_t is a component: capped, it is mu F_n with its sign.
+        let ft = cap.copysign(trial);
+        s = -(ft + rate * c.gamma_t) * c.inv_kt;
         ft
     } else {
         trial
@@ -223,6 +230,7 @@ mod avx512 {
         let sign = _mm512_set1_pd(-0.0);
         let neg_kn = _mm512_set1_pd(c.neg_kn);
         let kt = _mm512_set1_pd(c.kt);
+        let inv_kt = _mm512_set1_pd(c.inv_kt);
         let gamma_n = _mm512_set1_pd(c.gamma_n);
         let gamma_t = _mm512_set1_pd(c.gamma_t);
         let mu = _mm512_set1_pd(c.mu);
@@ -256,7 +264,8 @@ mod avx512 {
             let (mut fx, mut fy, mut ft, mut normal, mut s) = (zero, zero, zero, zero, zero);
             if touching != 0 {
                 let dist = _mm512_sqrt_pd(d2);
-                let inv = _mm512_div_pd(one, dist);
+                let q = _mm512_div_pd(one, _mm512_mul_pd(dist, rsum));
+                let inv = _mm512_mul_pd(q, rsum);
                 let (nx, ny) = (_mm512_mul_pd(dx, inv), _mm512_mul_pd(dy, inv));
                 let overlap = _mm512_sub_pd(dist, rsum);
                 let vx = _mm512_sub_pd(
@@ -272,7 +281,7 @@ mod avx512 {
                 let overlap_rate = _mm512_add_pd(_mm512_mul_pd(vx, nx), _mm512_mul_pd(vy, ny));
                 let spin = _mm512_add_pd(_mm512_mul_pd(wi, ri), _mm512_mul_pd(wj, rj));
                 let tof = _mm512_sub_pd(_mm512_mul_pd(nx, vy), _mm512_mul_pd(ny, vx));
-                let rate = _mm512_sub_pd(_mm512_mul_pd(tof, _mm512_div_pd(dist, rsum)), spin);
+                let rate = _mm512_sub_pd(_mm512_mul_pd(tof, _mm512_mul_pd(d2, q)), spin);
                 let fn_trial = _mm512_sub_pd(
                     _mm512_mul_pd(neg_kn, overlap),
                     _mm512_mul_pd(gamma_n, overlap_rate),
@@ -294,8 +303,9 @@ mod avx512 {
                     & touching;
                 ft = trial;
                 if sliding != 0 {
-                    let capped = _mm512_mul_pd(trial, _mm512_div_pd(cap, _mm512_sqrt_pd(trial2)));
-                    let shortened = _mm512_div_pd(neg(_mm512_add_pd(capped, damp)), kt);
+                    // copysign(cap, trial); cap >= 0.
+                    let capped = _mm512_or_pd(cap, _mm512_and_pd(trial, sign));
+                    let shortened = _mm512_mul_pd(neg(_mm512_add_pd(capped, damp)), inv_kt);
                     ft = _mm512_mask_blend_pd(sliding, ft, capped);
                     s = _mm512_mask_blend_pd(sliding, s, shortened);
                 }

@@ -28,7 +28,7 @@ use crate::contacts::{ContactSet, PairLoad, Transitions};
 use crate::grains::GrainSet;
 use crate::math::{
     ang_zero, spin_tangent, tangent_moment, tangent_of, tangent_vector, tangent_zero, AngVector,
-    Vector, N_WALLS,
+    Vector, DIM, N_WALLS, ROT_DIM,
 };
 use crate::pool::{split_range, SharedSlice, WorkerPool};
 use crate::walls::{ForceCommand, WallId, WallSet};
@@ -471,6 +471,7 @@ impl<L: ContactLaw> Simulation<L> {
         let (radius, mass, inv_mass, inv_inertia) =
             (&g.radius, &g.mass, &g.inv_mass, &g.inv_inertia);
         let slots = &self.slots;
+        let simd = self.simd;
         let load = &contacts.load;
         assert!(near.len() == n && reference.len() == n && slots.start.len() == n + 1);
         assert_eq!(slots.n_pairs, load.len());
@@ -512,57 +513,80 @@ impl<L: ContactLaw> Simulation<L> {
             let (near, reference) = (&near[r.clone()], &reference[r.clone()]);
             let start = &slots.start[r.start..r.end + 1];
             assert!(radius.len() == m0 && position.len() == m0 && start.len() == m0 + 1);
-            for k in 0..m0 {
-                // Gather in a fixed order; -F for the pair's second grain
-                // (a product with -1 is exact: the same bits as f -= F).
-                let mut f = Vector::zeros();
-                let mut m = ang_zero();
-                for &e in &slots.entries[start[k] as usize..start[k + 1] as usize] {
-                    // SAFETY: entries are below `n_pairs == load.len()` (checked
-                    // when the slots were built and before this phase).
-                    let l = unsafe { load.get_unchecked((e & !SECOND) as usize) };
-                    f += l.force * SIGN[(e >> 31) as usize];
-                    m += l.moment;
-                }
-                let ri = radius[k];
-                let tq = m * -ri;
-                let x = position[k];
-                let v = velocity[k];
-                // Frictionless wall contacts for the few grains within reach
-                // of a wall (out of line: `f` stays in registers here).
-                let mut bits = 0u8;
-                let candidates = near[k];
-                if candidates != 0 {
-                    (f, bits) =
-                        wall_contacts(law, walls, candidates, f, x, v, ri, &mut sums[k / BLOCK]);
-                }
-                let old = touch[k];
-                if (old | bits) != 0 {
-                    wall_counts[0] += u64::from((bits & !old).count_ones());
-                    wall_counts[1] += u64::from((old & !bits).count_ones());
-                    touch[k] = bits;
-                }
-                match damping {
-                    GrainDamping::None => {}
-                    GrainDamping::Global(rate) => f -= v * (rate * mass[k]),
-                    GrainDamping::Contactless(rate) => {
-                        if bits == 0 && !touches_any(contacts, r.start + k) {
-                            f -= v * (rate * mass[k]);
+            let simd = simd && simd_available();
+            for chunk in (0..m0).step_by(BLOCK) {
+                let chunk = chunk..(chunk + BLOCK).min(m0);
+                for k in chunk.clone() {
+                    // Gather in a fixed order; -F for the pair's second grain
+                    // (a product with -1 is exact: the same bits as f -= F).
+                    let mut f = Vector::zeros();
+                    let mut m = ang_zero();
+                    for &e in &slots.entries[start[k] as usize..start[k + 1] as usize] {
+                        // SAFETY: entries are below `n_pairs == load.len()`
+                        // (checked when the slots were built and before this
+                        // phase).
+                        let l = unsafe { load.get_unchecked((e & !SECOND) as usize) };
+                        f += l.force * SIGN[(e >> 31) as usize];
+                        m += l.moment;
+                    }
+                    let ri = radius[k];
+                    let tq = m * -ri;
+                    let x = position[k];
+                    let v = velocity[k];
+                    // Frictionless wall contacts for the few grains within reach
+                    // of a wall (out of line: `f` stays in registers here).
+                    let mut bits = 0u8;
+                    let candidates = near[k];
+                    if candidates != 0 {
+                        (f, bits) = wall_contacts(
+                            law,
+                            walls,
+                            candidates,
+                            f,
+                            x,
+                            v,
+                            ri,
+                            &mut sums[k / BLOCK],
+                        );
+                    }
+                    let old = touch[k];
+                    if (old | bits) != 0 {
+                        wall_counts[0] += u64::from((bits & !old).count_ones());
+                        wall_counts[1] += u64::from((old & !bits).count_ones());
+                        touch[k] = bits;
+                    }
+                    match damping {
+                        GrainDamping::None => {}
+                        GrainDamping::Global(rate) => f -= v * (rate * mass[k]),
+                        GrainDamping::Contactless(rate) => {
+                            if bits == 0 && !touches_any(contacts, r.start + k) {
+                                f -= v * (rate * mass[k]);
+                            }
                         }
                     }
+                    force[k] = f;
+                    torque[k] = tq;
                 }
-                force[k] = f;
-                torque[k] = tq;
-                velocity[k] += f * (half_dt * inv_mass[k]);
-                omega[k] += tq * (half_dt * inv_inertia[k]);
-                if drift {
-                    // Next step's phase 1, with the same expressions.
-                    velocity[k] += f * (0.5 * dt * inv_mass[k]);
-                    omega[k] += tq * (0.5 * dt * inv_inertia[k]);
-                    position[k] += velocity[k] * dt;
-                    // (An OR, not a running max: no loop-carried latency.)
-                    far |= (position[k] - reference[k]).norm_squared() > limit;
-                }
+                // Kicks and drift of the chunk while it is in cache: a loop
+                // over flat arrays that vectorizes (same bits at any width).
+                let c = chunk.clone();
+                let d = DIM * c.start..DIM * c.end;
+                let e = ROT_DIM * c.start..ROT_DIM * c.end;
+                let block = KickBlock {
+                    half_dt,
+                    dt,
+                    drift,
+                    limit,
+                    velocity: &mut flat_mut(velocity)[d.clone()],
+                    omega: &mut flat_ang_mut(omega)[e.clone()],
+                    position: &mut flat_mut(position)[d.clone()],
+                    force: &flat(force)[d.clone()],
+                    torque: &flat_ang(torque)[e],
+                    reference: &flat(reference)[d],
+                    inv_mass: &inv_mass[c.clone()],
+                    inv_inertia: &inv_inertia[c],
+                };
+                far |= block.run(simd);
             }
             *slot = (wall_counts, far);
         });
@@ -585,6 +609,134 @@ impl<L: ContactLaw> Simulation<L> {
         }
         self.walls.contact_force = total;
     }
+}
+
+/// The kicks (and drift) of a chunk of grains, on flat component arrays.
+struct KickBlock<'a> {
+    half_dt: f64,
+    dt: f64,
+    drift: bool,
+    limit: f64,
+    velocity: &'a mut [f64],
+    omega: &'a mut [f64],
+    position: &'a mut [f64],
+    force: &'a [f64],
+    torque: &'a [f64],
+    reference: &'a [f64],
+    inv_mass: &'a [f64],
+    inv_inertia: &'a [f64],
+}
+
+impl KickBlock<'_> {
+    /// v += F (dt/2)/m, w += T (dt/2)/I; with `drift` the next step's
+    /// kick and x += dt v, returning whether a grain is farther than
+    /// sqrt(limit) from its reference position. The same operations per
+    /// component as the per-grain vector code, so the same bits.
+    fn run(self, simd: bool) -> bool {
+        #[cfg(target_arch = "x86_64")]
+        if simd {
+            // SAFETY: `simd` is only set when the CPU has AVX-512F.
+            return unsafe { self.run_avx512() };
+        }
+        let _ = simd;
+        self.run_portable()
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    unsafe fn run_avx512(self) -> bool {
+        self.run_portable()
+    }
+
+    #[inline(always)]
+    fn run_portable(self) -> bool {
+        let m = self.inv_mass.len();
+        let (v, w, x) = (self.velocity, self.omega, self.position);
+        let (f, tq, x0) = (self.force, self.torque, self.reference);
+        let (im, ii) = (self.inv_mass, self.inv_inertia);
+        assert!(
+            v.len() == DIM * m && x.len() == DIM * m && f.len() == DIM * m && x0.len() == DIM * m
+        );
+        assert!(w.len() == ROT_DIM * m && tq.len() == ROT_DIM * m && ii.len() == m);
+        kick(v, w, f, tq, im, ii, self.half_dt);
+        if !self.drift {
+            return false;
+        }
+        // Next step's phase 1, with the same expressions as `kick_drift`.
+        kick(v, w, f, tq, im, ii, 0.5 * self.dt);
+        for (x, v) in x.iter_mut().zip(v.iter()) {
+            *x += v * self.dt;
+        }
+        // A count, not a running max or an early exit: it vectorizes.
+        let mut far = 0u32;
+        for (x, x0) in x.chunks_exact(DIM).zip(x0.chunks_exact(DIM)) {
+            let mut d2 = 0.0;
+            for a in 0..DIM {
+                let d = x[a] - x0[a];
+                d2 += d * d;
+            }
+            far += u32::from(d2 > self.limit);
+        }
+        far > 0
+    }
+}
+
+/// v += F h/m, w += T h/I over flat arrays (inlined into each caller, so
+/// it vectorizes at the caller's width).
+#[inline(always)]
+fn kick(v: &mut [f64], w: &mut [f64], f: &[f64], tq: &[f64], im: &[f64], ii: &[f64], h: f64) {
+    let m = im.len();
+    let (v, f) = (&mut v[..DIM * m], &f[..DIM * m]);
+    let (w, tq, ii) = (&mut w[..ROT_DIM * m], &tq[..ROT_DIM * m], &ii[..m]);
+    for k in 0..m {
+        let c = h * im[k];
+        for a in 0..DIM {
+            v[DIM * k + a] += f[DIM * k + a] * c;
+        }
+        let c = h * ii[k];
+        for a in 0..ROT_DIM {
+            w[ROT_DIM * k + a] += tq[ROT_DIM * k + a] * c;
+        }
+    }
+}
+
+/// Whether the CPU runs the AVX-512 code paths.
+fn simd_available() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        is_x86_feature_detected!("avx512f")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+const _: () =
+    assert!(std::mem::size_of::<Vector>() == 8 * DIM && std::mem::align_of::<Vector>() == 8);
+const _: () = assert!(std::mem::size_of::<AngVector>() == 8 * ROT_DIM);
+
+/// The components of vectors, flat.
+fn flat(s: &[Vector]) -> &[f64] {
+    // SAFETY: a `Vector` is DIM contiguous f64 (nalgebra's static storage is
+    // a `repr(C)` array; size and alignment checked above).
+    unsafe { std::slice::from_raw_parts(s.as_ptr() as *const f64, DIM * s.len()) }
+}
+
+fn flat_mut(s: &mut [Vector]) -> &mut [f64] {
+    // SAFETY: as in `flat`.
+    unsafe { std::slice::from_raw_parts_mut(s.as_mut_ptr() as *mut f64, DIM * s.len()) }
+}
+
+/// The components of angular vectors, flat.
+fn flat_ang(s: &[AngVector]) -> &[f64] {
+    // SAFETY: an `AngVector` is ROT_DIM contiguous f64 (f64 itself in 2D).
+    unsafe { std::slice::from_raw_parts(s.as_ptr().cast::<f64>(), ROT_DIM * s.len()) }
+}
+
+fn flat_ang_mut(s: &mut [AngVector]) -> &mut [f64] {
+    // SAFETY: as in `flat_ang`.
+    unsafe { std::slice::from_raw_parts_mut(s.as_mut_ptr().cast::<f64>(), ROT_DIM * s.len()) }
 }
 
 /// Factor of a pair's load on its first and on its second grain.
