@@ -89,12 +89,17 @@ impl Startup {
             signal_hook::flag::register(sig, shutdown.clone())?;
         }
         let context = granular_msgs::context_from_env()?;
+        let initial = self.params.ros_parameters();
         let mut options = NodeOptions::new()
             .enable_rosout(self.args.rosout_logs)
-            .parameter_validator(Box::new(|name, _| {
-                Err(format!(
-                    "{name}: parameters are read-only; set them at start-up"
-                ))
+            .parameter_validator(Box::new(move |name, value| {
+                // Declaration passes through the validator too: accept the start-up values only.
+                match initial.iter().find(|(k, _)| k == name) {
+                    Some((_, v)) if v == value => Ok(()),
+                    _ => Err(format!(
+                        "{name}: parameters are read-only; set them at start-up"
+                    )),
+                }
             }));
         for (k, v) in self.params.ros_parameters() {
             options = options.declare_parameter(&k, v);

@@ -293,7 +293,7 @@ impl Declarations {
             s += &format!(
                 "| `{}` | {} | {} | {} | {} | {} |\n",
                 p.name,
-                p.kind.label(),
+                p.kind.label().replace('|', "\\|"),
                 p.unit,
                 p.default,
                 p.range_text(),

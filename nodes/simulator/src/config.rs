@@ -137,7 +137,9 @@ pub fn declarations() -> Declarations {
     let defaults = serde_json::to_value(SimParams::default()).expect("SimParams serializes");
     for &(name, unit, doc) in ENGINE_DOCS {
         let v = name.split('.').fold(&defaults, |v, part| &v[part]);
-        let spec = if v.is_u64() {
+        let spec = if name == "preparation.t_global_end" {
+            d.optional_float(name, unit, doc)
+        } else if v.is_u64() {
             d.int(name, v.as_i64().unwrap(), unit, doc).at_least(0.0)
         } else if v.is_null() {
             d.optional_float(name, unit, doc).at_least(0.0)
@@ -223,12 +225,15 @@ pub fn declarations() -> Declarations {
 impl Config {
     /// Checks the resolved parameters; an error names the key and its source.
     pub fn from_params(p: &Params) -> Result<Config, ParamError> {
-        let sim: SimParams =
-            serde_json::from_value(p.nested_json(is_engine_key)).map_err(|e| ParamError {
-                source: "parameters".into(),
-                key: String::new(),
-                reason: e.to_string(),
-            })?;
+        const GLOBAL_END: &str = "preparation.t_global_end";
+        let engine = p.nested_json(|k| is_engine_key(k) && k != GLOBAL_END);
+        let mut sim: SimParams = serde_json::from_value(engine).map_err(|e| ParamError {
+            source: "parameters".into(),
+            key: String::new(),
+            reason: e.to_string(),
+        })?;
+        let q = &mut sim.preparation;
+        q.t_global_end = p.opt_f64(GLOBAL_END).unwrap_or(0.8 * q.t_start);
         sim.validate()
             .map_err(|e| p.error(e.key, format!("{}: {}", e.value, e.reason)))?;
         Ok(Config {
