@@ -19,7 +19,11 @@
 //! on 2 threads.
 //!
 //! For [`LinearSpringDashpot`] in 2D the pair forces come from a SIMD kernel
-//! (`pair_kernel`), whose scalar fallback gives the same bits.
+//! (`pair_kernel`), whose scalar fallback gives the same bits
+//! ([`Simulation::set_simd`] forces it); the kicks run as a vectorized loop
+//! over flat arrays. Per rebuild, each grain gets its pairs as one gather
+//! list and the walls it can reach before the next rebuild; the others are
+//! not checked against walls.
 //!
 //! [`run`]: Simulation::run
 
