@@ -319,4 +319,18 @@ mod tests {
             _ => panic!(),
         }
     }
+
+    #[test]
+    fn shipped_config_files_are_valid() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config");
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().is_some_and(|e| e == "yaml") {
+                let p = declarations()
+                    .resolve(&[&path], &[], "loader", "/loader")
+                    .unwrap_or_else(|e| panic!("{e}"));
+                protocol(&p, Some(16));
+            }
+        }
+    }
 }

@@ -317,4 +317,21 @@ mod tests {
             .unwrap();
         assert_eq!(Config::from_params(&p).unwrap().sim.gamma_n, Some(3.5));
     }
+
+    #[test]
+    fn shipped_config_files_are_valid() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config");
+        let mut seen = 0;
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().is_some_and(|e| e == "yaml") {
+                let p = declarations()
+                    .resolve(&[&path], &[], "simulator", "/simulator")
+                    .unwrap_or_else(|e| panic!("{e}"));
+                Config::from_params(&p).unwrap_or_else(|e| panic!("{e}"));
+                seen += 1;
+            }
+        }
+        assert!(seen >= 5, "config files found: {seen}");
+    }
 }
