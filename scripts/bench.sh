@@ -162,6 +162,10 @@ EOF
 done
 
 echo "load average at end: $(cut -d' ' -f1-3 /proc/loadavg)"
+if python3 -c "import os,sys; sys.exit(0 if os.getloadavg()[0] > 0.5 * os.cpu_count() else 1)"; then
+    echo "WARNING: the machine was busy with other jobs: the 2-thread / 2-rank figures" \
+         "(and, less so, the serial ones) are not representative"
+fi
 python3 - "$RESULTS" <<'EOF'
 import json, sys
 rows = [json.loads(l) for l in open(sys.argv[1]) if l.strip()]

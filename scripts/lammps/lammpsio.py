@@ -237,8 +237,10 @@ def mpirun_command() -> list[str] | None:
     cmd = [exe]
     ver = subprocess.run([exe, "--version"], capture_output=True, text=True)
     if "Open MPI" in ver.stdout + ver.stderr:
-        # root is refused by Open MPI unless explicitly allowed
-        cmd += ["--allow-run-as-root", "--bind-to", "none"]
+        # root is refused by Open MPI unless explicitly allowed; no core
+        # binding and yield when idle: on a shared 2-core machine a busy-polling
+        # rank that loses its core to another job stalls the other rank
+        cmd += ["--allow-run-as-root", "--bind-to", "none", "--mca", "mpi_yield_when_idle", "1"]
     return cmd
 
 
