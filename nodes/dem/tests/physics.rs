@@ -174,7 +174,11 @@ fn prepared_packing_is_in_static_balance() {
     // Walls loosen small packings: well below bulk random close packing
     // (0.84 in 2D, 0.64 in 3D), but a solid.
     let dense = if DIM == 2 { 0.7 } else { 0.45 };
-    assert!(o.packing_fraction > dense, "packing fraction {}", o.packing_fraction);
+    assert!(
+        o.packing_fraction > dense,
+        "packing fraction {}",
+        o.packing_fraction
+    );
 }
 
 /// Iterative rattler removal on a hand-built contact list: a chain hanging
