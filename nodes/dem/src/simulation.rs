@@ -144,7 +144,11 @@ impl<L: ContactLaw> Simulation<L> {
         sim.contacts.rebuild(&sim.grains);
         sim.update_wall_candidates();
         sim.update_gather_slots();
+        // Forces of the state as given: no time passes, so the springs must
+        // not stretch (they start at zero, model.md sec. 2).
+        sim.dt = 0.0;
         sim.pair_forces();
+        sim.dt = dt;
         sim.grain_forces(false, false);
         sim.sum_wall_forces();
         sim

@@ -290,17 +290,19 @@ fn springs_survive_neighbour_list_rebuilds() {
         gamma_n: 0.0,
         gamma_t: 0.0,
     };
-    let mut sim = Simulation::new(grains, far_walls(), law, 10.0, 1e-5, 0.3 * r, 0.0, 1);
     #[cfg(feature = "dim2")]
     {
-        sim.grains.angular_velocity[0] = 1.0;
+        grains.angular_velocity[0] = 1.0;
     }
     #[cfg(feature = "dim3")]
     {
-        sim.grains.angular_velocity[0] = Vector::new(0.0, 0.0, 1.0);
+        grains.angular_velocity[0] = Vector::new(0.0, 0.0, 1.0);
     }
-    sim.run(50);
+    let mut sim = Simulation::new(grains, far_walls(), law, 10.0, 1e-5, 0.3 * r, 0.0, 1);
+    // Setting up evaluates forces without advancing time: springs stay zero.
     let p = sim.contacts.find(0, 1).expect("pair is a candidate");
+    assert_eq!(dem::math::tangent_norm_squared(sim.contacts.spring[p]), 0.0);
+    sim.run(50);
     let before = sim.contacts.spring[p];
     assert!(
         dem::math::tangent_norm_squared(before) > 0.0,
