@@ -110,6 +110,8 @@ impl Cadence {
 /// Lockstep round-trip and throughput figures.
 #[derive(Default)]
 struct Stats {
+    /// The first wait includes discovery of the controller: kept apart.
+    first_wait: Option<Duration>,
     waits: u64,
     wait_total: Duration,
     wait_max: Duration,
@@ -313,11 +315,12 @@ impl Node {
         let wall = start.elapsed().as_secs_f64();
         log.info(format!(
             "done: t = {:.4}, {} loading steps in {wall:.2} s ({:.0} steps/s computing, {:.0} steps/s overall); \
-             lockstep waits: {} (mean {:.3} ms, max {:.3} ms)",
+             lockstep: first command after {:.1} ms, then {} waits (mean {:.3} ms, max {:.3} ms)",
             sim.time(),
             s.steps,
             s.steps as f64 / s.compute.as_secs_f64().max(1e-9),
             s.steps as f64 / wall.max(1e-9),
+            s.first_wait.unwrap_or_default().as_secs_f64() * 1e3,
             s.waits,
             if s.waits > 0 { s.wait_total.as_secs_f64() * 1e3 / s.waits as f64 } else { 0.0 },
             s.wait_max.as_secs_f64() * 1e3
@@ -414,6 +417,10 @@ impl Node {
                 Ok(c) => {
                     if self.accept(c, t, eps) {
                         let waited = start.elapsed();
+                        if self.stats.first_wait.is_none() {
+                            self.stats.first_wait = Some(waited);
+                            return Wait::Released;
+                        }
                         self.stats.waits += 1;
                         self.stats.wait_total += waited;
                         self.stats.wait_max = self.stats.wait_max.max(waited);
