@@ -5,3 +5,6 @@ cd "$(dirname "$0")/.."
 cargo test --workspace --release
 # rclpy tests against the real nodes (sets up .venv-ros and msgs_ws first).
 bash tests/python/run.sh
+# Cross-code check against LAMMPS from the same packing (exits non-zero on
+# disagreement; installs Debian's lammps when missing).
+.venv-ros/bin/python scripts/crosscheck.py
