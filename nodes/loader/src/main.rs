@@ -60,14 +60,14 @@ fn declarations() -> Declarations {
     .at_least(0.0);
     d.float(
         "kp",
-        100.0,
+        20.0,
         "p L",
         "strain_rate: proportional gain, force per unit strain error",
     )
     .at_least(0.0);
     d.float(
         "ki",
-        20.0,
+        2.0,
         "p L / T",
         "strain_rate: integral gain, force rate per unit strain error",
     )
@@ -76,48 +76,56 @@ fn declarations() -> Declarations {
         "max_force",
         100.0,
         "p L",
-        "strain_rate: the force is kept in [0, max_force] (integration stops at the bounds)",
+        "strain_rate: upper bound of the force (integration stops at the bounds)",
     )
     .greater_than(0.0);
+    d.optional_float(
+        "min_force",
+        "p L",
+        "strain_rate: lower bound of the force; null: f0 (never below the confining force)",
+    )
+    .at_least(0.0);
     d
 }
 
 /// PI control of the deviatoric strain eps toward eps_ref(t) = rate t:
 ///
 /// e = eps_ref - eps; f = f0 + kp e + ki I, with I the integral of e over
-/// sim time (rectangle rule between states); the command rate is ki e, so
-/// the integral action continues within the period. In steady state the
-/// strain rate equals `rate` and the strain lags eps_ref by rate K / ki
-/// (K = df/deps). Anti-windup: I is not
-/// advanced while f is clamped to [0, max_force] in the direction of e.
+/// sim time (rectangle rule between states), clamped to [min_force,
+/// max_force]; the command's rate is ki e, so the integral action goes on
+/// within the control period. Anti-windup: I is not advanced while f sits
+/// at a bound in the direction of e.
 ///
-/// Gains: the closed loop follows eps_ref with time constant about K / ki
-/// (K = df/deps, the packing's stiffness in force per unit strain, a few
-/// hundred p L for the N = 16 thesis system), so ki = 20 gives ~10-50 T,
-/// far above the 0.1 T control period; kp = 100 damps the response and stays
-/// below K, so the proportional part alone never over-corrects a stiff
-/// packing in one period. Near failure K drops: the controller then lowers
-/// the force as soon as the strain runs ahead, which is what resolves the
-/// events just before failure.
+/// In steady state the strain rate equals `rate` and the strain lags eps_ref
+/// by rate K / ki, where K = df/deps is the packing's stiffness in force per
+/// unit strain (about 120 p L for the N = 16 thesis system, seed 1).
+/// Gains: the loop settles with time constant about K / ki (60 T for
+/// ki = 2), far above the 0.1 T control period and the wall's ringing, and
+/// kp = 20 < K adds damping without letting the proportional part
+/// over-correct. Larger gains (kp = 100, ki = 20) were tried on N = 16 at
+/// rate 1e-4: they track closely while the packing is stiff but start a
+/// growing force oscillation once K drops near failure. min_force defaults
+/// to f0, so the loaded walls never push less than the side walls.
 #[derive(Clone, Debug)]
 pub struct StrainRateController {
     pub f0: f64,
     pub rate: f64,
     pub kp: f64,
     pub ki: f64,
-    pub max_force: f64,
+    /// (min_force, max_force).
+    pub bounds: (f64, f64),
     integral: f64,
     last_t: Option<f64>,
 }
 
 impl StrainRateController {
-    pub fn new(f0: f64, rate: f64, kp: f64, ki: f64, max_force: f64) -> Self {
+    pub fn new(f0: f64, rate: f64, kp: f64, ki: f64, bounds: (f64, f64)) -> Self {
         StrainRateController {
             f0,
             rate,
             kp,
             ki,
-            max_force,
+            bounds,
             integral: 0.0,
             last_t: None,
         }
@@ -125,18 +133,19 @@ impl StrainRateController {
 
     /// Force and force rate from t on, given the strain at t.
     pub fn update(&mut self, t: f64, eps: f64) -> (f64, f64) {
+        let (lo, hi) = self.bounds;
         let e = self.rate * t - eps;
         if let Some(t0) = self.last_t {
             let candidate = self.integral + e * (t - t0);
             let f = self.f0 + self.kp * e + self.ki * candidate;
-            let saturated = (f > self.max_force && e > 0.0) || (f < 0.0 && e < 0.0);
+            let saturated = (f > hi && e > 0.0) || (f < lo && e < 0.0);
             if !saturated {
                 self.integral = candidate;
             }
         }
         self.last_t = Some(t);
         let f = self.f0 + self.kp * e + self.ki * self.integral;
-        let clamped = f.clamp(0.0, self.max_force);
+        let clamped = f.clamp(lo, hi);
         let rate = if clamped == f { self.ki * e } else { 0.0 };
         (clamped, rate)
     }
@@ -176,7 +185,7 @@ fn protocol(p: &Params, n: Option<u32>) -> Protocol {
             p.f64("strain_rate"),
             p.f64("kp"),
             p.f64("ki"),
-            p.f64("max_force"),
+            (p.opt_f64("min_force").unwrap_or(f0), p.f64("max_force")),
         )),
     }
 }
@@ -288,8 +297,8 @@ mod tests {
     #[test]
     fn strain_rate_controller_tracks_a_linear_plant() {
         // Quasi-static plant: eps = (f - f0) / K.
-        let k = 400.0;
-        let mut c = StrainRateController::new(0.8, 1e-4, 100.0, 20.0, 100.0);
+        let k = 120.0;
+        let mut c = StrainRateController::new(0.8, 1e-4, 20.0, 2.0, (0.8, 100.0));
         let (mut f, dt) = (0.8, 0.1);
         let mut history = vec![];
         for step in 0..5000 {
@@ -302,7 +311,7 @@ mod tests {
         let rate = (history[4999] - history[3999]) / (1000.0 * dt);
         assert!((rate - 1e-4).abs() < 1e-6, "rate {rate}");
         let lag = 1e-4 * 499.9 - history[4999];
-        assert!((lag - 1e-4 * k / 20.0).abs() < 1e-5, "lag {lag}");
+        assert!((lag - 1e-4 * k / 2.0).abs() < 1e-5, "lag {lag}");
     }
 
     #[test]
