@@ -6,7 +6,7 @@ Reads DIR/timeseries.csv, DIR/summary.json, and if present DIR/alerts.jsonl
 DIR/final_packing.json (positions, radii, contacts with status). Writes:
 
   stress_strain.png    deviatoric stress against deviatoric strain
-  ekin.png             grain kinetic energy against f/f0, log axis
+  ekin.png             grain kinetic energy against f/f0, log axis, precursors marked
   sliding.png          M_s / M against f/f0, precursor alerts marked
   final_packing.png    the last packing, sliding contacts in red
 
@@ -51,6 +51,20 @@ def main(out):
     f = ts["f_over_f0"]
     t = ts["time"]
     t_fail = summary.get("t_fail")
+    pre = [a for a in alerts if a.get("kind") == "precursor"]
+
+    def nearest(time):
+        """Row index of the sample nearest to `time` (the series is in time order)."""
+        lo, hi = 0, len(t) - 1
+        while lo < hi:
+            mid = (lo + hi) // 2
+            if t[mid] < time:
+                lo = mid + 1
+            else:
+                hi = mid
+        return min((k for k in (lo - 1, lo) if 0 <= k < len(t)), key=lambda k: abs(t[k] - time))
+
+    pre_rows = [nearest(a["time"]) for a in pre]
 
     fig, ax = plt.subplots(figsize=(6, 4))
     ax.plot(ts["deviatoric_strain"], ts["deviatoric_stress"], lw=1)
@@ -64,8 +78,12 @@ def main(out):
     ekin = [a + b for a, b in zip(ts["kinetic_translational"], ts["kinetic_rotational"])]
     fig, ax = plt.subplots(figsize=(6, 4))
     ax.semilogy(f, [max(e, 1e-300) for e in ekin], lw=0.8)
+    if pre_rows:
+        ax.plot([f[k] for k in pre_rows], [max(ekin[k], 1e-300) for k in pre_rows], "rv", ms=5,
+                label=f"precursors ({len(pre)})")
     if summary.get("f_fail_over_f0"):
         ax.axvline(summary["f_fail_over_f0"], color="k", ls="--", lw=0.8, label=r"$f_{fail}$")
+    if pre_rows or summary.get("f_fail_over_f0"):
         ax.legend()
     ax.set_xlabel(r"$f / f_0$")
     ax.set_ylabel(r"$E_{kin}$ of the grains")
@@ -74,14 +92,19 @@ def main(out):
     fig.savefig(out / "ekin.png", dpi=120)
     plt.close(fig)
 
-    ratio = [ms / m if m > 0 else float("nan") for ms, m in zip(ts["sliding_contacts"], ts["contacts"])]
+    # From the first loading step on: at t = 0 every contact still counts as
+    # sliding (mu = 0 during preparation, model.md 4).
+    ratio = [ms / m if m > 0 and tk > 0 else float("nan")
+             for ms, m, tk in zip(ts["sliding_contacts"], ts["contacts"], t)]
     fig, ax = plt.subplots(figsize=(6, 4))
     ax.plot(f, ratio, lw=0.8)
-    pre = [a for a in alerts if a.get("kind") == "precursor"]
-    if pre:
-        # f/f0 at each precursor's time, from the time series.
-        fp = [f[min(range(len(t)), key=lambda k: abs(t[k] - a["time"]))] for a in pre]
-        ax.plot(fp, [0.0] * len(fp), "rv", label=f"precursors ({len(pre)})")
+    if pre_rows:
+        # At the M_s minimum of each precursor (the alert's time).
+        ax.plot([f[k] for k in pre_rows], [ratio[k] for k in pre_rows], "rv", ms=5,
+                label=f"precursors ({len(pre)})")
+    if summary.get("f_fail_over_f0"):
+        ax.axvline(summary["f_fail_over_f0"], color="k", ls="--", lw=0.8, label=r"$f_{fail}$")
+    if pre_rows or summary.get("f_fail_over_f0"):
         ax.legend()
     ax.set_xlabel(r"$f / f_0$")
     ax.set_ylabel(r"$M_s / M$")
@@ -104,8 +127,12 @@ def main(out):
             segs[s].append([(x[i], y[i]), (x[j], y[j])])
         ax.add_collection(LineCollection(segs[1], colors="0.3", lw=0.5, label="non-sliding"))
         ax.add_collection(LineCollection(segs[2], colors="red", lw=1.2, label="sliding"))
-        w = p["walls"]
-        ax.plot([w[0], w[1], w[1], w[0], w[0]], [w[2], w[2], w[3], w[3], w[2]], "k-", lw=1)
+        w = p.get("walls")
+        if w and len(w) >= 4:
+            ax.plot([w[0], w[1], w[1], w[0], w[0]], [w[2], w[2], w[3], w[3], w[2]], "k-", lw=1)
+        else:  # no wall positions (e.g. no Walls message matched the snapshot)
+            r = max(p["radius"])
+            w = [min(x) - r, max(x) + r, min(y) - r, max(y) + r]
         ax.set_aspect("equal")
         ax.set_xlim(w[0] - 0.02, w[1] + 0.02)
         ax.set_ylim(w[2] - 0.02, w[3] + 0.02)

@@ -490,7 +490,7 @@ pub struct RunStats {
     /// First sample with `t >= 0` (the prepared packing).
     pub first: Option<Sample>,
     pub last: Option<Sample>,
-    /// Largest `M_s / M` for `0 < t` before failure was detected.
+    /// Largest `M_s / M` after the first sample, before failure was detected.
     pub max_sliding_fraction: Option<f64>,
     /// Precursors with their M_s minimum before `t_fail` (all detected ones
     /// while not failed); the plunge at the stress peak itself is the onset
@@ -531,17 +531,25 @@ impl RunMonitor {
         if s.time < 0.0 {
             return out;
         }
-        self.stats.first.get_or_insert(*s);
+        // The first sample is the prepared packing, whose contact statuses are
+        // those of the frictionless preparation (every contact slides, mu = 0,
+        // model.md 4), whatever its exact time stamp: M_s / M and precursors
+        // start with the first loading step after it, as in the dem CLI.
+        let first = *self.stats.first.get_or_insert(*s);
+        let loading = s.step > first.step && s.time > first.time;
         self.stats.last = Some(*s);
         if self.failed().is_none() {
-            // As the dem CLI: M_s / M from the first loading step on (at t = 0
-            // all contacts slide, mu being 0 during preparation).
-            if s.contacts > 0 && s.time > 0.0 {
+            if s.contacts > 0 && loading {
                 let r = s.sliding_contacts as f64 / s.contacts as f64;
                 let m = self.stats.max_sliding_fraction.get_or_insert(r);
                 *m = m.max(r);
             }
-            if let Some(p) = self.precursor.observe(s) {
+            let precursor = if loading {
+                self.precursor.observe(s)
+            } else {
+                None
+            };
+            if let Some(p) = precursor {
                 self.precursor_times.push(p.time);
                 self.stats.precursors_detected += 1;
                 out.push(MonitorEvent::Precursor(p));
@@ -690,6 +698,33 @@ mod tests {
         let ek = |t: f64| if (7.0..7.5).contains(&t) { 1e-4 } else { 1e-6 };
         let (_, events) = run(&series(20.0, ms, ek));
         assert!(precursors(&events).is_empty(), "{events:?}");
+    }
+
+    #[test]
+    fn the_prepared_state_is_skipped_whatever_its_time_stamp() {
+        // The prepared packing stamped a hair after 0 (rounding to whole steps).
+        let ms = |t: f64| {
+            if t == 0.0 {
+                40
+            } else if (10.05..10.45).contains(&t) {
+                15
+            } else {
+                20
+            }
+        };
+        let ek = |t: f64| {
+            if (9.45..9.95).contains(&t) {
+                1e-4
+            } else {
+                1e-6
+            }
+        };
+        let mut samples = series(20.0, ms, ek);
+        samples[0].time = 6.6e-6;
+        let (m, events) = run(&samples);
+        assert_eq!(m.stats.max_sliding_fraction, Some(0.5));
+        assert_eq!(m.precursor.max_sliding(), 20);
+        assert_eq!(precursors(&events).len(), 1);
     }
 
     #[test]

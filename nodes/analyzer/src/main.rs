@@ -1,0 +1,676 @@
+//! `analyzer`: watches a simulator's streams, publishes an Alert for each
+//! precursor and for failure (detection in `granular_analysis::precursor`,
+//! model.md 6 and 8), prints progress, and with `output_dir` set writes the
+//! run files (summary.json, timeseries.csv, alerts.jsonl, final_packing.json).
+//!
+//! The stiffness analysis (model.md 7) will hang off [`Analyzer::on_snapshot`]
+//! and publish from this node (next issue).
+
+mod output;
+mod record;
+
+use granular_analysis::precursor::{
+    FailureCriteria, Localization, MonitorEvent, Precursor, PrecursorCriteria, RunMonitor,
+};
+use granular_msgs::msg::{
+    Alert, Contacts, Observables, ParticleStates, RunDescription, WallCommand, Walls,
+};
+use granular_ros::{qos, Declarations, Logger, Params, RosNode, Startup};
+use output::{Output, SummaryInput};
+use record::{Joined, Joiner, LoadingRate, RunInfo};
+use serde_json::json;
+use std::collections::VecDeque;
+use std::path::PathBuf;
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+const ABOUT: &str = "analyzer: failure and precursor alerts from the simulator's observables \
+(model.md 6, 8); progress on stderr; run files in output_dir.";
+
+fn declarations() -> Declarations {
+    let mut d = Declarations::new();
+    d.string("output_dir", "", "write summary.json, timeseries.csv, alerts.jsonl, final_packing.json here; empty: no files");
+    d.optional_float("alpha", "p L / T", "loading rate df/dt for summary.json; null: the rate commanded on the loaded wall (WallCommand) if it was constant over at least the later half of the loading, else null")
+        .at_least(0.0);
+    d.optional_float("stop_after_failure", "T", "exit (files written) once sim time passes failure detection + this; null: run until SIGINT/SIGTERM")
+        .at_least(0.0);
+    d.float(
+        "progress_period_s",
+        5.0,
+        "s",
+        "wall-clock period of the progress line on stderr; 0: none",
+    )
+    .at_least(0.0);
+    d.string_list("snapshot_topics", &["particles", "contacts"], "ParticleStates and Contacts topics (relative names resolve in the namespace); []: no snapshots (no localization, no final_packing.json)");
+    d.optional_float(
+        "failure_strain_threshold",
+        "",
+        "|eps_d| at which the run has failed; null: the simulator's (RunDescription), else 0.05",
+    )
+    .greater_than(0.0);
+    d.optional_float("failure_wall_speed_threshold", "sqrt(p/rho)", "separation speed of the loaded walls at which it has failed; null: the simulator's, else 0.05")
+        .greater_than(0.0);
+    let p = PrecursorCriteria::default();
+    d.float(
+        "precursor.min_relative_drop",
+        p.min_relative_drop,
+        "",
+        "smallest M_s plunge, relative to the maximum of M_s so far (model.md 8: 10 %)",
+    )
+    .greater_than(0.0)
+    .at_most(1.0);
+    d.int(
+        "precursor.min_drop",
+        p.min_drop as i64,
+        "contacts",
+        "smallest M_s plunge in contacts",
+    )
+    .at_least(1.0);
+    d.float(
+        "precursor.window",
+        p.window,
+        "T",
+        "trailing window for the pre-plunge M_s level and the E_kin baseline",
+    )
+    .greater_than(0.0);
+    d.float(
+        "precursor.max_duration",
+        p.max_duration,
+        "T",
+        "longest plunge-to-recovery time of a precursor",
+    )
+    .greater_than(0.0);
+    d.float(
+        "precursor.recovery_fraction",
+        p.recovery_fraction,
+        "",
+        "part of the drop M_s must regain to count as recovered",
+    )
+    .greater_than(0.0)
+    .at_most(1.0);
+    d.float(
+        "precursor.spike_ratio",
+        p.spike_ratio,
+        "",
+        "grain E_kin peak over its baseline median that makes a spike",
+    )
+    .at_least(1.0);
+    d.float(
+        "precursor.spike_lead",
+        p.spike_lead,
+        "T",
+        "how long before the plunge the E_kin spike may come",
+    )
+    .at_least(0.0);
+    d.float(
+        "precursor.snapshot_tolerance",
+        p.snapshot_tolerance,
+        "T",
+        "a ParticleStates snapshot this far outside a precursor still locates it",
+    )
+    .at_least(0.0);
+    d
+}
+
+/// The node's settings.
+struct Config {
+    output_dir: Option<PathBuf>,
+    alpha: Option<f64>,
+    stop_after_failure: Option<f64>,
+    progress_period: Option<Duration>,
+    strain_threshold: Option<f64>,
+    wall_speed_threshold: Option<f64>,
+    snapshot_topics: Option<(String, String)>,
+    precursor: PrecursorCriteria,
+}
+
+impl Config {
+    fn of(p: &Params) -> Result<Config, granular_ros::ParamError> {
+        let dir = p.str("output_dir");
+        let period = p.f64("progress_period_s");
+        Ok(Config {
+            output_dir: (!dir.is_empty()).then(|| PathBuf::from(dir)),
+            alpha: p.opt_f64("alpha"),
+            stop_after_failure: p.opt_f64("stop_after_failure"),
+            progress_period: (period > 0.0).then(|| Duration::from_secs_f64(period)),
+            strain_threshold: p.opt_f64("failure_strain_threshold"),
+            wall_speed_threshold: p.opt_f64("failure_wall_speed_threshold"),
+            snapshot_topics: match p.str_list("snapshot_topics") {
+                [] => None,
+                [a, b] => Some((a.clone(), b.clone())),
+                _ => {
+                    return Err(p.error(
+                        "snapshot_topics",
+                        "give two topics (ParticleStates, Contacts) or none",
+                    ))
+                }
+            },
+            precursor: PrecursorCriteria {
+                min_relative_drop: p.f64("precursor.min_relative_drop"),
+                min_drop: p.i64("precursor.min_drop") as u32,
+                window: p.f64("precursor.window"),
+                max_duration: p.f64("precursor.max_duration"),
+                recovery_fraction: p.f64("precursor.recovery_fraction"),
+                spike_ratio: p.f64("precursor.spike_ratio"),
+                spike_lead: p.f64("precursor.spike_lead"),
+                snapshot_tolerance: p.f64("precursor.snapshot_tolerance"),
+            },
+        })
+    }
+}
+
+/// Everything the subscriptions deliver, on one channel.
+enum Input {
+    Obs(Observables),
+    Walls(Walls),
+    States(ParticleStates),
+    Contacts(Contacts),
+    Run(RunDescription),
+    Command(WallCommand),
+}
+
+/// Forwards a subscription into the merged channel.
+fn merge<M>(rx: mpsc::Receiver<M>, tx: mpsc::Sender<Input>, wrap: fn(M) -> Input)
+where
+    M: Send + 'static,
+{
+    std::thread::spawn(move || {
+        for m in rx {
+            if tx.send(wrap(m)).is_err() {
+                return;
+            }
+        }
+    });
+}
+
+struct Analyzer {
+    cfg: Config,
+    log: Logger,
+    out: Option<Output>,
+    joiner: Joiner,
+    info: Option<RunInfo>,
+    /// Created at the first loading sample (t >= 0), with the failure
+    /// criteria known by then.
+    monitor: Option<RunMonitor>,
+    failure_criteria: FailureCriteria,
+    first_obs: Option<Observables>,
+    last: Option<Observables>,
+    last_step: Option<u64>,
+    recent_walls: VecDeque<Walls>,
+    pending_states: Option<ParticleStates>,
+    pending_contacts: Option<Contacts>,
+    final_snapshot: Option<(ParticleStates, Contacts)>,
+    simulator_failed_at: Option<f64>,
+    stop_at: Option<f64>,
+    started: Instant,
+    progress_at: (Instant, u64),
+    alerts_sent: usize,
+    rate: LoadingRate,
+}
+
+impl Analyzer {
+    fn new(cfg: Config, log: Logger) -> Analyzer {
+        let out = cfg.output_dir.as_ref().map(|d| {
+            Output::create(d).unwrap_or_else(|e| {
+                log.error(format!("cannot write to {}: {e}", d.display()));
+                std::process::exit(1)
+            })
+        });
+        Analyzer {
+            cfg,
+            log,
+            out,
+            joiner: Joiner::default(),
+            info: None,
+            monitor: None,
+            failure_criteria: FailureCriteria::default(),
+            first_obs: None,
+            last: None,
+            last_step: None,
+            recent_walls: VecDeque::new(),
+            pending_states: None,
+            pending_contacts: None,
+            final_snapshot: None,
+            simulator_failed_at: None,
+            stop_at: None,
+            started: Instant::now(),
+            progress_at: (Instant::now(), 0),
+            alerts_sent: 0,
+            rate: LoadingRate::default(),
+        }
+    }
+
+    fn handle(&mut self, input: Input, alerts: &ros2_client::Publisher<Alert>) {
+        let joined = match input {
+            Input::Obs(o) => {
+                self.see_step(o.step);
+                self.joiner.push_observables(o)
+            }
+            Input::Walls(w) => {
+                self.see_step(w.step);
+                self.recent_walls.push_back(w.clone());
+                if self.recent_walls.len() > 64 {
+                    self.recent_walls.pop_front();
+                }
+                self.joiner.push_walls(w)
+            }
+            Input::States(s) => {
+                self.see_step(s.step);
+                self.pending_states = Some(s);
+                self.pair_snapshot();
+                vec![]
+            }
+            Input::Contacts(c) => {
+                self.see_step(c.step);
+                self.pending_contacts = Some(c);
+                self.pair_snapshot();
+                vec![]
+            }
+            Input::Command(c) => {
+                let dim = self.info.as_ref().map_or(2, |i| i.dim);
+                let hi = record::loaded_walls(dim).1;
+                if let Some(k) = c.wall.iter().position(|w| w == hi) {
+                    if let Some(&rate) = c.force_rate.get(k) {
+                        self.rate.push(c.valid_from, rate);
+                    }
+                }
+                vec![]
+            }
+            Input::Run(d) => {
+                let info = RunInfo::of(&d);
+                self.log.info(format!(
+                    "run: n = {}, seed = {}, dim = {}, boundary = {}, sync = {}",
+                    info.n, info.seed, info.dim, info.boundary, info.sync_mode
+                ));
+                self.info = Some(info);
+                vec![]
+            }
+        };
+        for j in joined {
+            self.on_sample(j, alerts);
+        }
+    }
+
+    fn see_step(&mut self, step: u64) {
+        self.last_step = Some(self.last_step.map_or(step, |s| s.max(step)));
+    }
+
+    /// One control period (Observables + Walls).
+    fn on_sample(&mut self, j: Joined, alerts: &ros2_client::Publisher<Alert>) {
+        let t = j.obs.time;
+        self.last = Some(j.obs);
+        if t < 0.0 {
+            return; // preparation: shown in the progress line only
+        }
+        if j.obs.failed && self.simulator_failed_at.is_none() {
+            self.simulator_failed_at = Some(t);
+        }
+        if self.monitor.is_none() {
+            self.start_monitor();
+            self.first_obs = Some(j.obs);
+        }
+        let n = self
+            .info
+            .as_ref()
+            .map(|i| i.n)
+            .or(self.final_snapshot.as_ref().map(|s| s.0.n));
+        if let Some(out) = &mut self.out {
+            if let Err(e) = out.row(&j, n) {
+                self.log.error(format!("timeseries.csv: {e}"));
+            }
+        }
+        let sample = record::sample(&j);
+        let events = self.monitor.as_mut().expect("started").observe(&sample);
+        for e in events {
+            match e {
+                MonitorEvent::Precursor(p) => self.precursor(&p, alerts),
+                MonitorEvent::Failure(f) => {
+                    let text = format!(
+                        "failure ({:?}) detected at t = {:.3}: f_fail/f0 = {:.4} at t_fail = {:.3} (max sigma_d = {:.4})",
+                        f.cause, f.detected_at, f.f_fail_over_f0, f.t_fail, f.max_deviatoric_stress
+                    );
+                    self.log.warn(&text);
+                    let alert = Alert {
+                        stamp: granular_msgs::builtin_interfaces::Time::now(),
+                        step: f.detected_step,
+                        time: f.t_fail,
+                        kind: Alert::KIND_FAILURE.into(),
+                        severity: Alert::ERROR,
+                        value: f.f_fail_over_f0,
+                        message: format!(
+                            "{text}; value = f_fail/f0 [dimensionless], time = t_fail"
+                        ),
+                    };
+                    self.publish(alerts, alert, json!({"failure": f}));
+                    self.stop_at = self.cfg.stop_after_failure.map(|m| f.detected_at + m);
+                    self.write_results(false);
+                }
+            }
+        }
+    }
+
+    fn start_monitor(&mut self) {
+        let from_sim = |key: &str| self.info.as_ref().and_then(|i| i.number(key));
+        let default = FailureCriteria::default();
+        if self.info.is_none() {
+            self.log.warn("loading started before the RunDescription arrived: failure criteria from parameters/defaults");
+        }
+        self.failure_criteria = FailureCriteria {
+            strain_threshold: self
+                .cfg
+                .strain_threshold
+                .or(from_sim("failure.strain_threshold"))
+                .unwrap_or(default.strain_threshold),
+            wall_speed_threshold: self
+                .cfg
+                .wall_speed_threshold
+                .or(from_sim("failure.wall_speed_threshold"))
+                .unwrap_or(default.wall_speed_threshold),
+        };
+        self.log.info(format!(
+            "loading started: failure at |eps_d| >= {} or wall separation speed >= {}",
+            self.failure_criteria.strain_threshold, self.failure_criteria.wall_speed_threshold
+        ));
+        self.monitor = Some(RunMonitor::new(self.failure_criteria, self.cfg.precursor));
+    }
+
+    fn precursor(&mut self, p: &Precursor, alerts: &ros2_client::Publisher<Alert>) {
+        let mut text = format!(
+            "precursor at t = {:.3} (f/f0 = {:.4}): M_s {} -> {} ({:.1} % of max {}), duration {:.2}, E_kin spike x{:.3}",
+            p.time,
+            p.f_over_f0,
+            p.sliding_before,
+            p.sliding_min,
+            100.0 * p.depth,
+            p.sliding_max_so_far,
+            p.duration,
+            p.spike_ratio
+        );
+        if let Some(l) = &p.localization {
+            let c: Vec<String> = l.centroid.iter().map(|x| format!("{x:.3}")).collect();
+            text += &format!(
+                "; snapshot t = {:.2}: {:.1} % of grains carry {:.1} % of E_kin around ({})",
+                l.snapshot_time,
+                100.0 * l.fraction_above_average,
+                100.0 * l.energy_share,
+                c.join(", ")
+            );
+        }
+        self.log.info(&text);
+        let alert = Alert {
+            stamp: granular_msgs::builtin_interfaces::Time::now(),
+            step: p.end_step,
+            time: p.time,
+            kind: Alert::KIND_PRECURSOR.into(),
+            severity: Alert::WARN,
+            value: p.depth,
+            message: format!(
+                "{text}; value = depth, M_s drop over its maximum so far [dimensionless]"
+            ),
+        };
+        self.publish(alerts, alert, json!({"precursor": p}));
+    }
+
+    fn publish(
+        &mut self,
+        alerts: &ros2_client::Publisher<Alert>,
+        alert: Alert,
+        detail: serde_json::Value,
+    ) {
+        if let Some(out) = &mut self.out {
+            let mut line = json!({
+                "kind": alert.kind, "time": alert.time, "step": alert.step,
+                "severity": alert.severity, "value": alert.value, "message": alert.message,
+            });
+            if let (Some(m), Some(d)) = (line.as_object_mut(), detail.as_object()) {
+                m.extend(d.clone());
+            }
+            if let Err(e) = out.alert(&line) {
+                self.log.error(format!("alerts.jsonl: {e}"));
+            }
+        }
+        if let Err(e) = alerts.publish(alert) {
+            self.log.error(format!("publishing an alert: {e:?}"));
+        }
+        self.alerts_sent += 1;
+    }
+
+    /// Pairs ParticleStates and Contacts of the same step into a snapshot.
+    fn pair_snapshot(&mut self) {
+        let same = matches!((&self.pending_states, &self.pending_contacts), (Some(s), Some(c)) if s.step == c.step);
+        if !same {
+            return;
+        }
+        let (s, c) = (
+            self.pending_states.take().unwrap(),
+            self.pending_contacts.take().unwrap(),
+        );
+        self.on_snapshot(s, c);
+    }
+
+    /// A complete snapshot of grains and contacts.
+    fn on_snapshot(&mut self, s: ParticleStates, c: Contacts) {
+        if let (Some(m), Some(l)) = (
+            &mut self.monitor,
+            Localization::of(
+                s.time,
+                s.step,
+                s.dim as usize,
+                &s.position,
+                &s.kinetic_energy,
+            ),
+        ) {
+            m.precursor.add_snapshot(l);
+        }
+        // Stiffness analysis (model.md 7, next issue): build a
+        // granular_analysis::ContactNetwork from `s` and `c` here, run
+        // `granular_analysis::analyze`, publish the report and fill the
+        // summary's "stiffness" key.
+        self.final_snapshot = Some((s, c));
+    }
+
+    /// summary.json and final_packing.json (provisional at failure, final at exit).
+    fn write_results(&mut self, complete: bool) {
+        let Some(out) = &self.out else { return };
+        let summary = output::summary(&SummaryInput {
+            info: self.info.as_ref(),
+            alpha: self.alpha(),
+            monitor: self.monitor.as_ref(),
+            first_obs: self.first_obs.as_ref(),
+            criteria: &self.cfg.precursor,
+            failure_criteria: json!(self.monitor.as_ref().map(|_| self.failure_criteria)),
+            last_step: self.last_step,
+            wall_time_s: self.started.elapsed().as_secs_f64(),
+            simulator_failed_at: self.simulator_failed_at,
+            complete,
+        });
+        if let Err(e) = out.write_json("summary.json", &summary, true) {
+            self.log.error(format!("summary.json: {e}"));
+        }
+        if let Some((s, c)) = &self.final_snapshot {
+            let walls = self
+                .recent_walls
+                .iter()
+                .rev()
+                .find(|w| w.step <= s.step)
+                .or(self.recent_walls.back());
+            let packing = output::final_packing(s, c, walls);
+            if let Err(e) = out.write_json("final_packing.json", &packing, false) {
+                self.log.error(format!("final_packing.json: {e}"));
+            }
+        }
+    }
+
+    /// The parameter, else the commanded rate up to t_fail (or the last sample).
+    fn alpha(&self) -> Option<f64> {
+        if self.cfg.alpha.is_some() {
+            return self.cfg.alpha;
+        }
+        let m = self.monitor.as_ref();
+        let until = m
+            .and_then(RunMonitor::failed)
+            .map(|f| f.t_fail)
+            .or(m.and_then(|m| m.stats.last).map(|l| l.time))?;
+        self.rate.alpha(until)
+    }
+
+    /// The progress line, every `progress_period_s`.
+    fn progress(&mut self, force: bool) {
+        let Some(period) = self.cfg.progress_period else {
+            return;
+        };
+        let (at, step0) = self.progress_at;
+        if !force && at.elapsed() < period {
+            return;
+        }
+        let step = self.last_step.unwrap_or(0);
+        let rate = (step.saturating_sub(step0)) as f64 / at.elapsed().as_secs_f64().max(1e-9);
+        self.progress_at = (Instant::now(), step);
+        let Some(o) = &self.last else {
+            eprintln!(
+                "[analyzer] waiting for the simulator ({:.0} s)",
+                self.started.elapsed().as_secs_f64()
+            );
+            return;
+        };
+        let ekin = o.kinetic_energy_translational + o.kinetic_energy_rotational;
+        if o.time < 0.0 {
+            eprintln!(
+                "[analyzer] preparing: t = {:.2}  E_kin = {ekin:.3e}  M = {}  steps/s = {rate:.3e}",
+                o.time, o.contacts
+            );
+            return;
+        }
+        let eps = self.joiner_strain();
+        let ratio = if o.contacts > 0 {
+            o.sliding_contacts as f64 / o.contacts as f64
+        } else {
+            f64::NAN
+        };
+        let stats = self
+            .monitor
+            .as_ref()
+            .map(|m| (m.stats.precursors_detected, m.failed()));
+        let (pre, failed) = stats.unwrap_or((0, None));
+        let fail = failed.map_or(String::new(), |f| {
+            format!(
+                "  FAILED: f_fail/f0 = {:.4} at t_fail = {:.2}",
+                f.f_fail_over_f0, f.t_fail
+            )
+        });
+        eprintln!(
+            "[analyzer] t = {:.2}  f/f0 = {:.4}  eps_d = {eps:.5}  M_s/M = {ratio:.3}  E_kin = {ekin:.3e}  steps/s = {rate:.3e}  precursors = {pre}{fail}",
+            o.time, o.f_over_f0
+        );
+    }
+
+    fn joiner_strain(&self) -> f64 {
+        self.recent_walls
+            .back()
+            .map_or(f64::NAN, |w| w.deviatoric_strain)
+    }
+
+    fn done(&self) -> bool {
+        matches!((self.stop_at, &self.last), (Some(stop), Some(o)) if o.time >= stop)
+    }
+
+    fn finish(&mut self, alerts: &ros2_client::Publisher<Alert>) {
+        for j in self.joiner.flush() {
+            self.on_sample(j, alerts);
+        }
+        if let Some(out) = &mut self.out {
+            if let Err(e) = out.flush() {
+                self.log.error(format!("timeseries.csv: {e}"));
+            }
+        }
+        self.write_results(true);
+        self.progress(true);
+        if self.joiner.dropped > 0 {
+            self.log.info(format!(
+                "dropped {} Observables repeating an earlier step",
+                self.joiner.dropped
+            ));
+        }
+        if let Some(out) = &self.out {
+            self.log.info(format!(
+                "{} alerts; files in {}{}",
+                self.alerts_sent,
+                out.dir().display(),
+                if self.final_snapshot.is_none() {
+                    " (no snapshot arrived: no final_packing.json)"
+                } else {
+                    ""
+                }
+            ));
+        }
+    }
+}
+
+fn run(mut node: RosNode, cfg: Config) -> Result<(), Box<dyn std::error::Error>> {
+    let (tx, rx) = mpsc::channel();
+    let obs = node.subscription::<Observables>("observables", qos::reliable(1000))?;
+    merge(granular_ros::forward(obs), tx.clone(), Input::Obs);
+    let walls = node.subscription::<Walls>("walls", qos::reliable(1000))?;
+    merge(granular_ros::forward(walls), tx.clone(), Input::Walls);
+    let run = node.subscription::<RunDescription>("run", qos::latched())?;
+    merge(granular_ros::forward(run), tx.clone(), Input::Run);
+    let commands = node.subscription::<WallCommand>("wall_command", qos::reliable(100))?;
+    merge(granular_ros::forward(commands), tx.clone(), Input::Command);
+    if let Some((particles, contacts)) = &cfg.snapshot_topics {
+        // Best effort: heavy state (shared/ros2-python.md); a lost snapshot
+        // only costs a localization.
+        let s = node.subscription::<ParticleStates>(particles, qos::best_effort(4))?;
+        merge(granular_ros::forward(s), tx.clone(), Input::States);
+        let c = node.subscription::<Contacts>(contacts, qos::best_effort(4))?;
+        merge(granular_ros::forward(c), tx.clone(), Input::Contacts);
+    }
+    drop(tx);
+    // Reliable, and transient-local for the last 100: a controller that
+    // joins late (and asks for transient-local) still gets the alerts so far.
+    let alerts_qos = qos::reliable(100).durability(ros2_client::qos::Durability::TransientLocal);
+    let alerts = node.publisher::<Alert>("alerts", alerts_qos)?;
+    node.log.info(format!(
+        "listening on {} (alerts on {}){}",
+        node.resolve_topic("observables"),
+        node.resolve_topic("alerts"),
+        cfg.output_dir
+            .as_ref()
+            .map_or(String::new(), |d| format!("; writing to {}", d.display()))
+    ));
+    let mut a = Analyzer::new(cfg, node.log.clone());
+    while !node.shutdown_requested() && !a.done() {
+        match rx.recv_timeout(Duration::from_millis(100)) {
+            Ok(input) => a.handle(input, &alerts),
+            Err(mpsc::RecvTimeoutError::Timeout) => {}
+            Err(mpsc::RecvTimeoutError::Disconnected) => break,
+        }
+        a.progress(false);
+    }
+    // Take what already arrived before writing the files.
+    let drain_until = Instant::now() + Duration::from_millis(500);
+    while Instant::now() < drain_until {
+        let Ok(input) = rx.try_recv() else { break };
+        a.handle(input, &alerts);
+    }
+    a.finish(&alerts);
+    // Give reliable alerts a moment to reach late readers.
+    std::thread::sleep(Duration::from_millis(200));
+    Ok(())
+}
+
+fn main() {
+    let decl = declarations();
+    let startup = Startup::from_env("analyzer", ABOUT, &decl);
+    let cfg = Config::of(&startup.params).unwrap_or_else(|e| startup.fail(&e));
+    let node = match startup.start() {
+        Ok(n) => n,
+        Err(e) => {
+            eprintln!("analyzer: cannot start the ROS node: {e}");
+            std::process::exit(1)
+        }
+    };
+    if let Err(e) = run(node, cfg) {
+        eprintln!("analyzer: {e}");
+        std::process::exit(1)
+    }
+}
