@@ -196,32 +196,69 @@ pub fn simulation_of(
     Simulation::new(grains, walls, law, mu, dt, skin, t, params.threads)
 }
 
-/// Run the whole preparation: from the gas at `t_start` to the packing at
-/// t = 0 with friction `params.mu` switched on and fresh springs.
-pub fn prepare(params: &SimParams) -> Result<(Simulation, PreparationReport), ParamError> {
+/// The gas of `params` at `t_start`, ready to be prepared, and the report
+/// filled in as far as the start.
+pub fn start(params: &SimParams) -> Result<(Simulation, PreparationReport), ParamError> {
     params.validate()?;
     let (grains, walls, radius_scale, lattice_spacing) = gas(params);
-    let r_max = grains.r_max();
+    let report = PreparationReport {
+        r_max: grains.r_max(),
+        radius_scale,
+        lattice_spacing,
+        steps: 0,
+        kinetic_energy_start: crate::observables::grain_kinetic_energy(&grains),
+        kinetic_energy_end: f64::NAN,
+    };
+    let sim = simulation_of(params, grains, walls, 0.0, params.preparation.t_start);
+    Ok((sim, report))
+}
+
+/// Run `sim` (from [`start`]) to t = 0 in chunks of at most `chunk` steps,
+/// calling `progress` after each; `progress` returning false stops the
+/// preparation (`None`). At t = 0 friction `params.mu` comes on with fresh
+/// springs, and the transition counts start from zero. The chunking does not
+/// change the result.
+pub fn finish(
+    params: &SimParams,
+    mut sim: Simulation,
+    mut report: PreparationReport,
+    chunk: u64,
+    mut progress: impl FnMut(&Simulation) -> bool,
+) -> Option<(Simulation, PreparationReport)> {
     let q = &params.preparation;
-    let mut sim = simulation_of(params, grains, walls, 0.0, q.t_start);
-    let kinetic_energy_start = crate::observables::grain_kinetic_energy(&sim.grains);
     let total = (-q.t_start / sim.dt).round() as u64;
     let global = ((q.t_global_end - q.t_start) / sim.dt).round() as u64;
-    sim.damping = GrainDamping::Global(q.global_damping);
-    sim.run(global);
-    sim.damping = GrainDamping::Contactless(q.individual_damping);
-    sim.run(total - global);
+    let phases = [
+        (global, GrainDamping::Global(q.global_damping)),
+        (
+            total - global,
+            GrainDamping::Contactless(q.individual_damping),
+        ),
+    ];
+    for (steps, damping) in phases {
+        sim.damping = damping;
+        let mut left = steps;
+        while left > 0 {
+            let k = left.min(chunk.max(1));
+            sim.run(k);
+            left -= k;
+            if !progress(&sim) {
+                return None;
+            }
+        }
+    }
     sim.damping = GrainDamping::None;
     sim.set_time(0.0);
     sim.set_friction(params.mu);
     sim.transitions = Default::default();
-    let report = PreparationReport {
-        r_max,
-        radius_scale,
-        lattice_spacing,
-        steps: sim.step_count(),
-        kinetic_energy_start,
-        kinetic_energy_end: crate::observables::grain_kinetic_energy(&sim.grains),
-    };
-    Ok((sim, report))
+    report.steps = sim.step_count();
+    report.kinetic_energy_end = crate::observables::grain_kinetic_energy(&sim.grains);
+    Some((sim, report))
+}
+
+/// Run the whole preparation: from the gas at `t_start` to the packing at
+/// t = 0 with friction `params.mu` switched on and fresh springs.
+pub fn prepare(params: &SimParams) -> Result<(Simulation, PreparationReport), ParamError> {
+    let (sim, report) = start(params)?;
+    Ok(finish(params, sim, report, u64::MAX, |_| true).expect("progress never stops it"))
 }

@@ -339,3 +339,30 @@ fn quasi_static_loading_rarely_rebuilds_the_neighbour_list() {
         "{rebuilds} rebuilds in 20000 quasi-static steps"
     );
 }
+
+/// Preparing in chunks (as the simulator node does, to report progress)
+/// gives the same packing bit for bit as preparing in one go.
+#[test]
+fn chunked_preparation_gives_the_same_packing() {
+    let mut params = SimParams {
+        n: 16,
+        seed: 7,
+        ..Default::default()
+    };
+    params.preparation.t_start = -2.0;
+    params.preparation.t_global_end = -1.6;
+    let (reference, _) = prepare(&params).expect("valid params");
+    let (sim, report) = dem::preparation::start(&params).expect("valid params");
+    let mut calls = 0;
+    let (sim, report) = dem::preparation::finish(&params, sim, report, 997, |_| {
+        calls += 1;
+        true
+    })
+    .expect("not stopped");
+    assert!(calls > 1);
+    assert_eq!(report.steps, reference.step_count());
+    assert_eq!(sim.time(), 0.0);
+    assert_eq!(sim.grains.position, reference.grains.position);
+    assert_eq!(sim.grains.velocity, reference.grains.velocity);
+    assert_eq!(sim.walls.position, reference.walls.position);
+}

@@ -11,13 +11,13 @@
 mod commands;
 mod config;
 mod convert;
-mod preparation;
 
 use commands::Schedule;
 use config::{Config, SyncMode};
 use granular_dem2d::failure::FailureDetector;
 use granular_dem2d::math::DIM;
 use granular_dem2d::observables::Observables;
+use granular_dem2d::preparation::{self, PreparationReport};
 use granular_dem2d::{Simulation, WallId};
 use granular_msgs::builtin_interfaces::Time;
 use granular_msgs::msg::{Contacts, ParticleStates, RunDescription, WallCommand, Walls};
@@ -160,7 +160,7 @@ impl Node {
     fn run(mut self, config_yaml: String) -> Result<i32, BoxError> {
         let cfg = self.cfg.clone();
         let log = self.ros.log.clone();
-        let sim = preparation::start(&cfg.sim);
+        let (sim, prep_report) = preparation::start(&cfg.sim)?;
         let steps_per_period = ((cfg.control_period / sim.dt).round() as u64).max(1);
         let control_period = steps_per_period as f64 * sim.dt;
         self.pubs.run.publish(RunDescription {
@@ -184,7 +184,7 @@ impl Node {
             cfg.sim.preparation.t_start
         ));
 
-        let Some(mut sim) = self.prepare(sim) else {
+        let Some(mut sim) = self.prepare(sim, prep_report) else {
             log.info("stopped during preparation");
             return Ok(0);
         };
@@ -332,7 +332,7 @@ impl Node {
 
     /// Runs the preparation, publishing Observables and ParticleStates every
     /// `preparation_report_period` and logging progress; None on shutdown.
-    fn prepare(&mut self, sim: Simulation) -> Option<Simulation> {
+    fn prepare(&mut self, sim: Simulation, prep_report: PreparationReport) -> Option<Simulation> {
         let cfg = self.cfg.clone();
         let report = cfg.preparation_report_period;
         let chunk = if report > 0.0 {
@@ -349,7 +349,7 @@ impl Node {
         let shutdown = self.ros.shutdown_flag();
         let pubs = &self.pubs;
         let f0 = cfg.sim.f0;
-        preparation::run(&cfg.sim, sim, chunk, |sim| {
+        preparation::finish(&cfg.sim, sim, prep_report, chunk, |sim| {
             let t = sim.time();
             if report > 0.0 {
                 let o = Observables::measure(sim, &box0);
@@ -373,6 +373,7 @@ impl Node {
             }
             !shutdown.load(std::sync::atomic::Ordering::Relaxed)
         })
+        .map(|(sim, _)| sim)
     }
 
     fn publish_snapshot(&self, sim: &Simulation) {
