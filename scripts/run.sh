@@ -102,7 +102,7 @@ stop_all() { # SIGINT each node (the analyzer last: it writes its files), then S
   done
   local deadline=$((SECONDS + 15))
   for i in "${!PIDS[@]}"; do
-    while alive "${PIDS[$i]}" && (( SECONDS < deadline )); do sleep 0.1; done
+    while alive "${PIDS[$i]}" && (( SECONDS < deadline )); do sleep 0.1 || true; done
     if alive "${PIDS[$i]}"; then
       log "${NAMES[$i]} (pid ${PIDS[$i]}) did not stop; killing it"
       kill -KILL "${PIDS[$i]}" 2>/dev/null || true
@@ -129,7 +129,7 @@ TAIL_PID=$!
 # Wait until the analyzer is done (failure + margin), a node ends, Ctrl-C, or the timeout.
 REASON=""
 while [[ -z "$REASON" ]]; do
-  sleep 0.5
+  sleep 0.5 || true   # a Ctrl-C ends the sleep; set -e must not end the script
   if (( INTERRUPTED )); then REASON="interrupted"; fi
   for i in "${!PIDS[@]}"; do
     if ! alive "${PIDS[$i]}"; then

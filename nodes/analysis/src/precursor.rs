@@ -29,10 +29,10 @@
 //!
 //! Reported: depth `(M_s,ref - M_s,min) / max M_s`, duration (pre-plunge
 //! sample to recovery), time and `f/f0` of the minimum of `M_s`. When a
-//! snapshot of the grains falls inside the event (the one with the largest
-//! total `E_kin`), also where (centroid of the grains with above-average
-//! `E_kin`) and how localized (their fraction of all grains and the share of
-//! `E_kin` they carry). Detection stops at failure; precursors found after
+//! snapshot of the grains is near the E_kin peak (the nearest one, within
+//! `snapshot_tolerance`), also where (centroid of the grains with
+//! above-average `E_kin`) and how localized (their fraction of all grains
+//! and the share of `E_kin` they carry). Detection stops at failure; precursors found after
 //! `t_fail` (the peak of `sigma_d`) are reported but not counted in
 //! [`RunStats::precursors`].
 
@@ -165,7 +165,8 @@ impl FailureDetector {
 pub struct PrecursorCriteria {
     /// Smallest plunge, relative to the maximum of M_s so far. Default 0.1 (model.md 8).
     pub min_relative_drop: f64,
-    /// Smallest plunge in contacts. Default 1.
+    /// Smallest plunge in contacts. Default 2: early in the loading M_s is a
+    /// handful of contacts, and one of them sticking is 10 % of nothing.
     pub min_drop: u32,
     /// Trailing window for the pre-plunge level and the E_kin baseline
     /// [L sqrt(rho/p)]. Default 2.
@@ -179,8 +180,8 @@ pub struct PrecursorCriteria {
     /// How long before the pre-plunge sample the spike may come
     /// [L sqrt(rho/p)]. Default 1.
     pub spike_lead: f64,
-    /// Snapshots this far outside the event (from the spike window's start
-    /// to the recovery) still locate it [L sqrt(rho/p)]. Default 0.5.
+    /// The snapshot nearest to the E_kin peak locates the event if it is at
+    /// most this far from the peak [L sqrt(rho/p)]. Default 0.5.
     pub snapshot_tolerance: f64,
 }
 
@@ -188,7 +189,7 @@ impl Default for PrecursorCriteria {
     fn default() -> Self {
         Self {
             min_relative_drop: 0.1,
-            min_drop: 1,
+            min_drop: 2,
             window: 2.0,
             max_duration: 2.0,
             recovery_fraction: 0.5,
@@ -199,7 +200,11 @@ impl Default for PrecursorCriteria {
     }
 }
 
-/// Where the kinetic energy sits in one snapshot (model.md 8).
+/// Where the kinetic energy sits in one snapshot (model.md 8). For scale:
+/// energies drawn from an exponential (Boltzmann-like) distribution put
+/// e^-1 = 37 % of the grains above the mean, carrying 2/e = 74 % of the
+/// energy; a localized event shows as a much smaller fraction carrying a
+/// similar or larger share (model.md 9: ~1 % of the grains).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Localization {
     pub snapshot_time: f64,
@@ -284,6 +289,8 @@ pub struct Precursor {
     pub kinetic_energy_peak: f64,
     /// Peak over baseline (infinite for a zero baseline).
     pub spike_ratio: f64,
+    /// Time of the E_kin peak.
+    pub kinetic_energy_peak_time: f64,
     pub localization: Option<Localization>,
 }
 
@@ -382,11 +389,11 @@ impl PrecursorDetector {
                 return None; // a decline or failure, not a precursor
             }
             let spike_from = ev.start_time - c.spike_lead;
-            let peak = self
+            let (t_peak, peak) = self
                 .energy
                 .iter()
                 .filter(|e| e.0 >= spike_from)
-                .fold(0.0f64, |m, e| m.max(e.1));
+                .fold((s.time, 0.0f64), |m, e| if e.1 > m.1 { *e } else { m });
             let mut before: Vec<f64> = self
                 .energy
                 .iter()
@@ -408,15 +415,17 @@ impl PrecursorDetector {
             if spike < c.spike_ratio {
                 return None;
             }
-            let (lo, hi) = (
-                spike_from - c.snapshot_tolerance,
-                s.time + c.snapshot_tolerance,
-            );
+            // The snapshot nearest to the spike: E_kin rings down within
+            // tenths of a time unit, so only that one shows where it was.
             let localization = self
                 .snapshots
                 .iter()
-                .filter(|l| l.snapshot_time >= lo && l.snapshot_time <= hi)
-                .max_by(|a, b| a.total_kinetic_energy.total_cmp(&b.total_kinetic_energy))
+                .filter(|l| (l.snapshot_time - t_peak).abs() <= c.snapshot_tolerance)
+                .min_by(|a, b| {
+                    (a.snapshot_time - t_peak)
+                        .abs()
+                        .total_cmp(&(b.snapshot_time - t_peak).abs())
+                })
                 .cloned();
             return Some(Precursor {
                 time: ev.min_time,
@@ -433,6 +442,7 @@ impl PrecursorDetector {
                 kinetic_energy_baseline: baseline,
                 kinetic_energy_peak: peak,
                 spike_ratio: spike,
+                kinetic_energy_peak_time: t_peak,
                 localization,
             });
         }

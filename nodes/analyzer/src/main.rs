@@ -106,7 +106,7 @@ fn declarations() -> Declarations {
         "precursor.snapshot_tolerance",
         p.snapshot_tolerance,
         "T",
-        "a ParticleStates snapshot this far outside a precursor still locates it",
+        "the snapshot nearest to the E_kin peak locates a precursor if at most this far from it",
     )
     .at_least(0.0);
     d
@@ -194,7 +194,11 @@ struct Analyzer {
     monitor: Option<RunMonitor>,
     failure_criteria: FailureCriteria,
     first_obs: Option<Observables>,
+    /// Last joined sample.
     last: Option<Observables>,
+    /// Last Observables received (for the progress line; during preparation
+    /// no Walls come to join with).
+    latest: Option<Observables>,
     last_step: Option<u64>,
     recent_walls: VecDeque<Walls>,
     pending_states: Option<ParticleStates>,
@@ -226,6 +230,7 @@ impl Analyzer {
             failure_criteria: FailureCriteria::default(),
             first_obs: None,
             last: None,
+            latest: None,
             last_step: None,
             recent_walls: VecDeque::new(),
             pending_states: None,
@@ -244,6 +249,7 @@ impl Analyzer {
         let joined = match input {
             Input::Obs(o) => {
                 self.see_step(o.step);
+                self.latest = Some(o);
                 self.joiner.push_observables(o)
             }
             Input::Walls(w) => {
@@ -526,7 +532,7 @@ impl Analyzer {
         let step = self.last_step.unwrap_or(0);
         let rate = (step.saturating_sub(step0)) as f64 / at.elapsed().as_secs_f64().max(1e-9);
         self.progress_at = (Instant::now(), step);
-        let Some(o) = &self.last else {
+        let Some(o) = self.latest.as_ref() else {
             eprintln!(
                 "[analyzer] waiting for the simulator ({:.0} s)",
                 self.started.elapsed().as_secs_f64()
