@@ -29,4 +29,3 @@ loader:
 analyzer:
   ros__parameters:
     snapshot_topics: [particles, contacts]
-    failure_strain_threshold: 0.05
