@@ -65,32 +65,34 @@ def main(out):
         return min((k for k in (lo - 1, lo) if 0 <= k < len(t)), key=lambda k: abs(t[k] - time))
 
     pre_rows = [nearest(a["time"]) for a in pre]
+    f_fail = summary.get("f_fail_over_f0")
+
+    def mark_load_axis(ax, precursor_values):
+        """Precursors (at the given values) and f_fail on an f/f0 axis."""
+        if pre_rows:
+            ax.plot([f[k] for k in pre_rows], precursor_values, "rv", ms=5, label=f"precursors ({len(pre)})")
+        if f_fail:
+            ax.axvline(f_fail, color="k", ls="--", lw=0.8, label=r"$f_{fail}$")
+        if pre_rows or f_fail:
+            ax.legend()
+
+    def save(fig, ax, xlabel, ylabel, path):
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel(ylabel)
+        ax.set_title(title)
+        fig.tight_layout()
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
 
     fig, ax = plt.subplots(figsize=(6, 4))
     ax.plot(ts["deviatoric_strain"], ts["deviatoric_stress"], lw=1)
-    ax.set_xlabel(r"deviatoric strain $\varepsilon$")
-    ax.set_ylabel(r"deviatoric stress $\sigma_d$")
-    ax.set_title(title)
-    fig.tight_layout()
-    fig.savefig(out / "stress_strain.png", dpi=120)
-    plt.close(fig)
+    save(fig, ax, r"deviatoric strain $\varepsilon$", r"deviatoric stress $\sigma_d$", out / "stress_strain.png")
 
     ekin = [a + b for a, b in zip(ts["kinetic_translational"], ts["kinetic_rotational"])]
     fig, ax = plt.subplots(figsize=(6, 4))
     ax.semilogy(f, [max(e, 1e-300) for e in ekin], lw=0.8)
-    if pre_rows:
-        ax.plot([f[k] for k in pre_rows], [max(ekin[k], 1e-300) for k in pre_rows], "rv", ms=5,
-                label=f"precursors ({len(pre)})")
-    if summary.get("f_fail_over_f0"):
-        ax.axvline(summary["f_fail_over_f0"], color="k", ls="--", lw=0.8, label=r"$f_{fail}$")
-    if pre_rows or summary.get("f_fail_over_f0"):
-        ax.legend()
-    ax.set_xlabel(r"$f / f_0$")
-    ax.set_ylabel(r"$E_{kin}$ of the grains")
-    ax.set_title(title)
-    fig.tight_layout()
-    fig.savefig(out / "ekin.png", dpi=120)
-    plt.close(fig)
+    mark_load_axis(ax, [max(ekin[k], 1e-300) for k in pre_rows])
+    save(fig, ax, r"$f / f_0$", r"$E_{kin}$ of the grains", out / "ekin.png")
 
     # From the first loading step on: at t = 0 every contact still counts as
     # sliding (mu = 0 during preparation, model.md 4).
@@ -98,20 +100,9 @@ def main(out):
              for ms, m, tk in zip(ts["sliding_contacts"], ts["contacts"], t)]
     fig, ax = plt.subplots(figsize=(6, 4))
     ax.plot(f, ratio, lw=0.8)
-    if pre_rows:
-        # At the M_s minimum of each precursor (the alert's time).
-        ax.plot([f[k] for k in pre_rows], [ratio[k] for k in pre_rows], "rv", ms=5,
-                label=f"precursors ({len(pre)})")
-    if summary.get("f_fail_over_f0"):
-        ax.axvline(summary["f_fail_over_f0"], color="k", ls="--", lw=0.8, label=r"$f_{fail}$")
-    if pre_rows or summary.get("f_fail_over_f0"):
-        ax.legend()
-    ax.set_xlabel(r"$f / f_0$")
-    ax.set_ylabel(r"$M_s / M$")
-    ax.set_title(title)
-    fig.tight_layout()
-    fig.savefig(out / "sliding.png", dpi=120)
-    plt.close(fig)
+    # Precursors at the M_s minimum of each (the alert's time).
+    mark_load_axis(ax, [ratio[k] for k in pre_rows])
+    save(fig, ax, r"$f / f_0$", r"$M_s / M$", out / "sliding.png")
 
     packing = out / "final_packing.json"
     if packing.exists():
