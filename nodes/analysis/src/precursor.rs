@@ -710,9 +710,10 @@ mod tests {
         assert!(precursors(&events).is_empty(), "{events:?}");
     }
 
-    #[test]
-    fn the_prepared_state_is_skipped_whatever_its_time_stamp() {
-        // The prepared packing stamped a hair after 0 (rounding to whole steps).
+    /// The prepared state at t = 0 with every contact sliding (mu = 0 in
+    /// preparation: M_s = 40), then one precursor: a plunge 20 -> 15 after an
+    /// E_kin spike.
+    fn plunge_after_the_prepared_state() -> Vec<Sample> {
         let ms = |t: f64| {
             if t == 0.0 {
                 40
@@ -729,7 +730,13 @@ mod tests {
                 1e-6
             }
         };
-        let mut samples = series(20.0, ms, ek);
+        series(20.0, ms, ek)
+    }
+
+    #[test]
+    fn the_prepared_state_is_skipped_whatever_its_time_stamp() {
+        // The prepared packing stamped a hair after 0 (rounding to whole steps).
+        let mut samples = plunge_after_the_prepared_state();
         samples[0].time = 6.6e-6;
         let (m, events) = run(&samples);
         assert_eq!(m.stats.max_sliding_fraction, Some(0.5));
@@ -739,25 +746,8 @@ mod tests {
 
     #[test]
     fn the_frictionless_state_at_t0_is_skipped() {
-        // At t = 0 every contact still slides (mu = 0 in preparation): that
-        // must neither set the maximum of M_s nor M_s / M.
-        let ms = |t: f64| {
-            if t == 0.0 {
-                40
-            } else if (10.05..10.45).contains(&t) {
-                15
-            } else {
-                20
-            }
-        };
-        let ek = |t: f64| {
-            if (9.45..9.95).contains(&t) {
-                1e-4
-            } else {
-                1e-6
-            }
-        };
-        let (m, events) = run(&series(20.0, ms, ek));
+        // That state must neither set the maximum of M_s nor M_s / M.
+        let (m, events) = run(&plunge_after_the_prepared_state());
         assert_eq!(precursors(&events).len(), 1);
         assert_eq!(m.precursor.max_sliding(), 20);
         assert_eq!(m.stats.max_sliding_fraction, Some(0.5));
