@@ -4,38 +4,14 @@
 
 use crate::record::{wall_index, Joined, RunInfo};
 use granular_analysis::precursor::{Failure, PrecursorCriteria, RunMonitor};
+use granular_dem2d::observables::TIMESERIES_COLUMNS;
 use granular_msgs::msg::{Contacts, Observables, ParticleStates, Walls};
 use serde_json::{json, Value as Json};
 use std::fs::File;
 use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
 
-/// The dem CLI's columns (nodes/dem-cli/src/main.rs `COLUMNS`), in order.
-pub const COLUMNS: [&str; 21] = [
-    "step",
-    "time",
-    "f_over_f0",
-    "sigma_x",
-    "sigma_y",
-    "deviatoric_stress",
-    "deviatoric_strain",
-    "L_x",
-    "L_y",
-    "packing_fraction",
-    "kinetic_translational",
-    "kinetic_rotational",
-    "kinetic_walls",
-    "elastic_energy",
-    "injected_power",
-    "contacts",
-    "sliding_contacts",
-    "wall_contacts",
-    "coordination",
-    "rattlers",
-    "contacts_per_grain",
-];
-
-/// Appended after [`COLUMNS`]: the cumulative particle-particle status
+/// Appended after [`TIMESERIES_COLUMNS`]: the cumulative particle-particle status
 /// transitions (model.md 2; Observables.transitions order), the wall ones
 /// that can be non-zero, and the simulator's failure flag (0/1).
 pub const EXTRA_COLUMNS: [&str; 9] = [
@@ -114,7 +90,12 @@ impl Output {
     pub fn create(dir: &Path) -> io::Result<Self> {
         std::fs::create_dir_all(dir)?;
         let mut csv = BufWriter::new(File::create(dir.join("timeseries.csv"))?);
-        writeln!(csv, "{},{}", COLUMNS.join(","), EXTRA_COLUMNS.join(","))?;
+        writeln!(
+            csv,
+            "{},{}",
+            TIMESERIES_COLUMNS.join(","),
+            EXTRA_COLUMNS.join(",")
+        )?;
         csv.flush()?;
         let alerts = BufWriter::new(File::create(dir.join("alerts.jsonl"))?);
         Ok(Self {
@@ -293,7 +274,7 @@ mod tests {
         };
         let line = csv_line(&j, Some(16));
         let f: Vec<&str> = line.split(',').collect();
-        assert_eq!(f.len(), COLUMNS.len() + EXTRA_COLUMNS.len());
+        assert_eq!(f.len(), TIMESERIES_COLUMNS.len() + EXTRA_COLUMNS.len());
         assert_eq!(f[0], "7");
         assert_eq!(f[3], "nan", "no walls: no stress");
         assert_eq!(f[10].parse::<f64>().unwrap(), 1.02e-13);

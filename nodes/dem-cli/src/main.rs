@@ -7,7 +7,7 @@
 
 use clap::{Parser, Subcommand};
 use granular_dem2d::failure::FailureDetector;
-use granular_dem2d::observables::Observables;
+use granular_dem2d::observables::{Observables, TIMESERIES_COLUMNS};
 use granular_dem2d::packing::PackingFile;
 use granular_dem2d::preparation::prepare;
 use granular_dem2d::protocol::LoadingProtocol;
@@ -259,31 +259,6 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
     Ok(())
 }
 
-/// Columns of timeseries.csv, in order (the analyzer node writes the same).
-const COLUMNS: [&str; 21] = [
-    "step",
-    "time",
-    "f_over_f0",
-    "sigma_x",
-    "sigma_y",
-    "deviatoric_stress",
-    "deviatoric_strain",
-    "L_x",
-    "L_y",
-    "packing_fraction",
-    "kinetic_translational",
-    "kinetic_rotational",
-    "kinetic_walls",
-    "elastic_energy",
-    "injected_power",
-    "contacts",
-    "sliding_contacts",
-    "wall_contacts",
-    "coordination",
-    "rattlers",
-    "contacts_per_grain",
-];
-
 fn timeseries_row(o: &Observables, f0: f64) -> serde_json::Value {
     json!({
         "step": o.step, "time": o.time, "f_over_f0": 0.5 * (o.applied_force[2] + o.applied_force[3]) / f0,
@@ -300,9 +275,12 @@ fn timeseries_row(o: &Observables, f0: f64) -> serde_json::Value {
 fn write_csv(path: &std::path::Path, rows: &[serde_json::Value]) -> std::io::Result<()> {
     use std::io::Write;
     let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
-    writeln!(f, "{}", COLUMNS.join(","))?;
+    writeln!(f, "{}", TIMESERIES_COLUMNS.join(","))?;
     for r in rows {
-        let line: Vec<String> = COLUMNS.iter().map(|c| r[*c].to_string()).collect();
+        let line: Vec<String> = TIMESERIES_COLUMNS
+            .iter()
+            .map(|c| r[*c].to_string())
+            .collect();
         writeln!(f, "{}", line.join(","))?;
     }
     Ok(())

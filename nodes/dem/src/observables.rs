@@ -13,6 +13,32 @@ use serde::Serialize;
 /// applied iteratively, as removing a rattler can unload its neighbours.
 pub const RATTLER_MIN_CONTACTS: usize = 2;
 
+/// Columns of a run's timeseries.csv, in order: the observables the dem CLI
+/// and the analyzer node write, one row per observation.
+pub const TIMESERIES_COLUMNS: [&str; 21] = [
+    "step",
+    "time",
+    "f_over_f0",
+    "sigma_x",
+    "sigma_y",
+    "deviatoric_stress",
+    "deviatoric_strain",
+    "L_x",
+    "L_y",
+    "packing_fraction",
+    "kinetic_translational",
+    "kinetic_rotational",
+    "kinetic_walls",
+    "elastic_energy",
+    "injected_power",
+    "contacts",
+    "sliding_contacts",
+    "wall_contacts",
+    "coordination",
+    "rattlers",
+    "contacts_per_grain",
+];
+
 /// One observation of the packing.
 #[derive(Clone, Debug, Serialize, PartialEq)]
 pub struct Observables {
