@@ -65,7 +65,7 @@ cd "$ROOT"
 log() { printf '[run] %s\n' "$*" >&2; }
 log "setting up ROS 2 Python environment and building the nodes"
 bash scripts/setup_ros.sh
-cargo build --release -p granular-simulator -p granular-loader -p granular-analyzer
+cargo build --release --workspace --bins
 BIN="${CARGO_TARGET_DIR:-$ROOT/target}/release"   # where cargo just built them
 
 if [[ -z "${ROS_DOMAIN_ID:-}" ]]; then

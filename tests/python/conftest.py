@@ -10,6 +10,7 @@ Fixtures:
   domain_id       a ROS_DOMAIN_ID no other test on this machine holds (flock)
   ros             an rclpy context + executor on that domain, shut down after
   processes       starts processes; ends each one (by its pid) after the test
+  binaries        builds every binary of the workspace (release), returns name -> path
   cargo_example   builds a Rust example of a workspace crate, returns its path
 """
 
@@ -235,3 +236,25 @@ def build_cargo_example(package: str, example: str) -> Path:
 @pytest.fixture(scope="session")
 def cargo_example():
     return build_cargo_example
+
+
+@pytest.fixture(scope="session")
+def binaries():
+    """`cargo build --release --workspace --bins`, as scripts/run.sh builds:
+    one feature set for all (cargo unifies features per command, so builds of
+    other package sets would compile the nodes again). name -> path."""
+    cmd = ["cargo", "build", "--release", "--quiet", "--workspace", "--bins",
+           "--message-format=json-render-diagnostics"]
+    res = subprocess.run(cmd, cwd=REPO, stdout=subprocess.PIPE, stderr=sys.stderr, text=True)
+    if res.returncode != 0:
+        pytest.fail(f"{' '.join(cmd)} failed with {res.returncode}")
+    exes = {}
+    for line in res.stdout.splitlines():
+        try:
+            m = json.loads(line)
+        except ValueError:
+            continue
+        if m.get("reason") == "compiler-artifact" and m.get("executable"):
+            exes[m["target"]["name"]] = Path(m["executable"])
+    assert {"simulator", "loader", "analyzer", "dem"} <= exes.keys(), exes
+    return exes

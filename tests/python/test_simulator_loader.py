@@ -39,26 +39,6 @@ SMALL_RUN = ["-p", "n:=16", "-p", "seed:=3", "-p", "preparation.t_start:=-2.0"]
 Y = slice(2, 4)  # y_lo, y_hi in the canonical wall order
 
 
-@pytest.fixture(scope="session")
-def binaries():
-    """Builds the simulator and loader (release) and returns their paths."""
-    cmd = ["cargo", "build", "--release", "--quiet", "-p", "granular-simulator",
-           "-p", "granular-loader", "--message-format=json-render-diagnostics"]
-    res = subprocess.run(cmd, cwd=REPO, stdout=subprocess.PIPE, stderr=sys.stderr, text=True)
-    if res.returncode != 0:
-        pytest.fail(f"{' '.join(cmd)} failed with {res.returncode}")
-    exes = {}
-    for line in res.stdout.splitlines():
-        try:
-            m = json.loads(line)
-        except ValueError:
-            continue
-        if m.get("reason") == "compiler-artifact" and m.get("executable"):
-            exes[m["target"]["name"]] = Path(m["executable"])
-    assert {"simulator", "loader"} <= exes.keys(), exes
-    return exes
-
-
 def env_for(domain):
     return dict(os.environ, ROS_DOMAIN_ID=str(domain))
 
@@ -287,3 +267,30 @@ def test_free_mode_extrapolates_command(ros, processes, binaries):
         expected = 0.9 + 0.001 * (w.time - t0)
         assert w.applied_force[2] == pytest.approx(expected, rel=1e-12)
         assert w.applied_force[0] == 0.8
+
+
+def test_prepared_packing_saved_and_loaded_gives_the_same_loading(ros, processes, binaries, tmp_path):
+    """Prepare once, load many times: `dem prepare` writes the packing the
+    simulator would prepare; loading it (packing_file) gives the same loading
+    run, bit for bit, as preparing in the simulator. With another mu the same
+    packing loads and runs on differently."""
+    pack = tmp_path / "packing.json"
+    dem = binaries["dem"]
+    subprocess.run([dem, "prepare", "--n", "16", "--seed", "3", "--t-start", "-2.0", "--out", pack],
+                   check=True, stdout=subprocess.DEVNULL)
+    prepared, _ = run_controlled(ros, processes, binaries, force_step)
+    ctl_p = [(w.time, list(w.position), list(w.velocity), list(w.contact_force))
+             for w in prepared.states() if w.time >= 0]
+    prepared.close(ros)
+    loaded, sim = run_controlled(ros, processes, binaries, force_step,
+                                 extra=("-p", f"packing_file:={pack}"))
+    ctl_l = [(w.time, list(w.position), list(w.velocity), list(w.contact_force))
+             for w in loaded.states() if w.time >= 0]
+    assert len(ctl_l) == len(ctl_p) > 20
+    assert ctl_l == ctl_p
+    loaded.close(ros)
+    other, _ = run_controlled(ros, processes, binaries, force_step,
+                              extra=("-p", f"packing_file:={pack}", "-p", "mu:=0.1"))
+    ctl_o = [(w.time, list(w.position)) for w in other.states() if w.time >= 0]
+    assert ctl_o[0] == (ctl_p[0][0], ctl_p[0][1])       # the same packing at t = 0 ...
+    assert ctl_o[-1][1] != ctl_p[-1][1]                 # ... loaded with less friction

@@ -144,14 +144,22 @@ impl<L: ContactLaw> Simulation<L> {
         sim.contacts.rebuild(&sim.grains);
         sim.update_wall_candidates();
         sim.update_gather_slots();
-        // Forces of the state as given: no time passes, so the springs must
-        // not stretch (they start at zero, model.md sec. 2).
-        sim.dt = 0.0;
-        sim.pair_forces();
-        sim.dt = dt;
-        sim.grain_forces(false, false);
-        sim.sum_wall_forces();
+        sim.evaluate_forces();
         sim
+    }
+
+    /// Forces of the current state without advancing it: no time passes, so
+    /// the springs neither stretch nor get capped (they start at zero, model.md
+    /// sec. 2); the contact statuses are those of the state.
+    fn evaluate_forces(&mut self) {
+        let springs = self.contacts.spring.clone();
+        let dt = self.dt;
+        self.dt = 0.0;
+        self.pair_forces();
+        self.dt = dt;
+        self.contacts.spring = springs;
+        self.grain_forces(false, false);
+        self.sum_wall_forces();
     }
 
     /// Steps taken since the start.
@@ -182,9 +190,19 @@ impl<L: ContactLaw> Simulation<L> {
     }
 
     /// Switch friction to `mu` with fresh (zero) tangential springs.
+    /// The neighbour list is rebuilt and the forces are evaluated anew with
+    /// `mu` and no grain damping, so a run continued from here and one started
+    /// from a packing file of this state ([`crate::packing::PackingFile`])
+    /// take the same steps, bit for bit.
     pub fn set_friction(&mut self, mu: f64) {
         self.mu = mu;
         self.contacts.reset_springs();
+        // A neighbour list built from this state, as a new simulation builds
+        // it: the per-grain sums then see the same pairs in the same slots.
+        self.contacts.rebuild(&self.grains);
+        self.update_wall_candidates();
+        self.update_gather_slots();
+        self.evaluate_forces();
     }
 
     /// Apply a force command to a wall.

@@ -1,6 +1,7 @@
 //! The simulator's parameters: every `SimParams` field (nested ones as
 //! `preparation.t_start`, `failure.strain_threshold`) plus the node's own.
 
+use granular_dem2d::packing::PackingFile;
 use granular_dem2d::SimParams;
 use granular_ros::{Declarations, ParamError, Params};
 
@@ -124,6 +125,8 @@ pub struct Config {
     pub t_end: Option<f64>,
     pub stop_after_failure: Option<f64>,
     pub max_wall_force: f64,
+    /// A prepared packing to load instead of preparing (its n, law, dt, f0 replace the config's).
+    pub packing: Option<PackingFile>,
 }
 
 fn is_engine_key(k: &str) -> bool {
@@ -219,6 +222,7 @@ pub fn declarations() -> Declarations {
         "commands with a larger force are rejected",
     )
     .greater_than(0.0);
+    d.string("packing_file", "", "start loading from this prepared packing (`dem prepare --out`, JSON) instead of preparing: its n, kn, kt, damping, density, m_wall, dt and f0 replace the parameters'; mu and the rest still apply; empty: prepare");
     d
 }
 
@@ -236,6 +240,16 @@ impl Config {
         q.t_global_end = p.opt_f64(GLOBAL_END).unwrap_or(0.8 * q.t_start);
         sim.validate()
             .map_err(|e| p.error(e.key, format!("{}: {}", e.value, e.reason)))?;
+        let packing = match p.str("packing_file") {
+            "" => None,
+            path => {
+                let f = PackingFile::read(std::path::Path::new(path))
+                    .map_err(|e| p.error("packing_file", format!("{path}: {e}")))?;
+                sim.n = f.grains.radius.len();
+                sim.f0 = f.params.f0;
+                Some(f)
+            }
+        };
         Ok(Config {
             sim,
             sync_mode: if p.str("sync_mode") == "free" {
@@ -252,6 +266,7 @@ impl Config {
             t_end: p.opt_f64("t_end"),
             stop_after_failure: p.opt_f64("stop_after_failure"),
             max_wall_force: p.f64("max_wall_force"),
+            packing,
         })
     }
 }

@@ -160,7 +160,20 @@ impl Node {
     fn run(mut self, config_yaml: String) -> Result<i32, BoxError> {
         let cfg = self.cfg.clone();
         let log = self.ros.log.clone();
-        let (sim, prep_report) = preparation::start(&cfg.sim)?;
+        let (sim, prep_report) = match &cfg.packing {
+            Some(p) => {
+                // Friction is the run's choice; the springs of a prepared packing are zero.
+                let mut p = p.clone();
+                p.params.mu = cfg.sim.mu;
+                let mut sim = p.simulation(cfg.sim.skin_factor, cfg.sim.threads);
+                sim.transitions = Default::default(); // counted from t = 0, as after preparing
+                (sim, None)
+            }
+            None => {
+                let (sim, report) = preparation::start(&cfg.sim)?;
+                (sim, Some(report))
+            }
+        };
         let steps_per_period = ((cfg.control_period / sim.dt).round() as u64).max(1);
         let control_period = steps_per_period as f64 * sim.dt;
         self.pubs.run.publish(RunDescription {
@@ -174,19 +187,28 @@ impl Node {
             dt: sim.dt,
             control_period,
         })?;
+        let origin = match &prep_report {
+            Some(_) => format!("preparing from t = {}", cfg.sim.preparation.t_start),
+            None => format!("loaded packing_file at t = {}", sim.time()),
+        };
         log.info(format!(
-            "N = {}, seed {}, dt = {:.4e}, control period {} steps ({control_period:.6}), {}; preparing from t = {}",
+            "N = {}, seed {}, dt = {:.4e}, control period {} steps ({control_period:.6}), {}; {origin}",
             cfg.sim.n,
             cfg.sim.seed,
             sim.dt,
             steps_per_period,
             cfg.sync_mode.name(),
-            cfg.sim.preparation.t_start
         ));
 
-        let Some(mut sim) = self.prepare(sim, prep_report) else {
-            log.info("stopped during preparation");
-            return Ok(0);
+        let mut sim = match prep_report {
+            Some(report) => match self.prepare(sim, report) {
+                Some(sim) => sim,
+                None => {
+                    log.info("stopped during preparation");
+                    return Ok(0);
+                }
+            },
+            None => sim,
         };
         let stale = self.commands.try_iter().count();
         if stale > 0 {
@@ -204,6 +226,7 @@ impl Node {
         let mut last_report = Instant::now();
         let mut last_command = Instant::now();
         let mut holding = false;
+        let mut snapshots = 0u64;
         log.info(format!(
             "prepared: L = {:.5} x {:.5}; loading",
             reference[0], reference[1]
@@ -227,6 +250,7 @@ impl Node {
             })?;
             if snapshot_cadence.due(t, eps) {
                 self.publish_snapshot(&sim);
+                snapshots += 1;
             }
             if observables_cadence.due(t, eps) {
                 self.pubs.observables.publish(convert::observables(
@@ -315,7 +339,8 @@ impl Node {
         let wall = start.elapsed().as_secs_f64();
         log.info(format!(
             "done: t = {:.4}, {} loading steps in {wall:.2} s ({:.0} steps/s computing, {:.0} steps/s overall); \
-             lockstep: first command after {:.1} ms, then {} waits (mean {:.3} ms, max {:.3} ms)",
+             lockstep: first command after {:.1} ms, then {} waits (mean {:.3} ms, max {:.3} ms); \
+             {snapshots} snapshots",
             sim.time(),
             s.steps,
             s.steps as f64 / s.compute.as_secs_f64().max(1e-9),
