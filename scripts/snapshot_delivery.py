@@ -111,7 +111,7 @@ def run(n, seconds, snapshot_period, max_rate, control_period, domain):
     end = time.monotonic() + 5
     while time.monotonic() < end:          # samples still in flight
         ex.spin_once(timeout_sec=0.05)
-    _, err = sim.communicate(timeout=30)
+    _, err = sim.communicate(timeout=300)   # it stops at the end of a control period
     loader.send_signal(signal.SIGINT)
     loader.wait(timeout=10)
     ex.shutdown()
