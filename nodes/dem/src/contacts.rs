@@ -12,7 +12,7 @@ use crate::math::{ang_zero, tangent_zero, AngVector, Tangent, Vector, DIM};
 
 /// Force of one pair on its first grain `i` (the second gets the opposite).
 /// `repr(C)`, 32 bytes aligned: the SIMD kernels read and write it whole.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 #[repr(C, align(32))]
 pub struct PairLoad {
     /// Total force on `i`: F_n n + F_t.
@@ -63,7 +63,7 @@ impl Transitions {
 }
 
 /// Candidate pairs and their contact history.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ContactSet {
     /// `(i, j)`, `i < j`, sorted.
     pub pairs: Vec<[u32; 2]>,

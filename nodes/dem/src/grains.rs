@@ -4,7 +4,7 @@
 use crate::math::{ang_zero, grain_volume, AngVector, Vector, INERTIA_FACTOR};
 
 /// Disks (2D) or spheres (3D) of one density.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct GrainSet {
     pub radius: Vec<f64>,
     pub mass: Vec<f64>,

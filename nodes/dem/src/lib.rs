@@ -19,6 +19,7 @@ pub mod pool;
 pub mod preparation;
 pub mod protocol;
 pub mod simulation;
+pub mod state;
 pub mod walls;
 
 pub use contact_law::{ContactLaw, ContactStatus, LinearSpringDashpot};
@@ -26,4 +27,5 @@ pub use contacts::{ContactSet, Transitions};
 pub use grains::GrainSet;
 pub use params::SimParams;
 pub use simulation::{GrainDamping, Simulation};
+pub use state::{SimulationState, StateError};
 pub use walls::{ForceCommand, WallId, WallSet};

@@ -42,7 +42,7 @@ use crate::walls::{ForceCommand, WallId, WallSet};
 const BLOCK: usize = 256;
 
 /// Viscous drag on the grains, used during preparation (model.md sec. 4).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum GrainDamping {
     None,
     /// -rate m v on every grain.
@@ -63,9 +63,9 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     pub dt: f64,
     /// Transitions counted since the last reset.
     pub transitions: Transitions,
-    step: u64,
-    origin_step: u64,
-    origin_time: f64,
+    pub(crate) step: u64,
+    pub(crate) origin_step: u64,
+    pub(crate) origin_time: f64,
     /// Bit `k` set when grain `i` touches wall `k`.
     pub wall_touch: Vec<u8>,
     pool: WorkerPool,
@@ -121,9 +121,31 @@ impl<L: ContactLaw> Simulation<L> {
         t: f64,
         threads: usize,
     ) -> Self {
+        let mut sim = Self::with_sets(grains, walls, ContactSet::new(skin), law, mu, dt, t, threads);
+        sim.contacts.rebuild(&sim.grains);
+        sim.update_wall_candidates();
+        sim.update_gather_slots();
+        sim.evaluate_forces();
+        sim
+    }
+
+    /// The sets as they are, with the lookup tables derived from a built
+    /// pair list (wall candidates, gather slots) and no force evaluation:
+    /// [`Self::new`] and the restart from a saved state ([`crate::state`]).
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn with_sets(
+        grains: GrainSet,
+        walls: WallSet,
+        contacts: ContactSet,
+        law: L,
+        mu: f64,
+        dt: f64,
+        t: f64,
+        threads: usize,
+    ) -> Self {
         let n = grains.len();
         let mut sim = Simulation {
-            contacts: ContactSet::new(skin),
+            contacts,
             wall_touch: vec![0; n],
             grains,
             walls,
@@ -141,10 +163,10 @@ impl<L: ContactLaw> Simulation<L> {
             walls_near: WallCandidates::default(),
             slots: GatherSlots::default(),
         };
-        sim.contacts.rebuild(&sim.grains);
-        sim.update_wall_candidates();
-        sim.update_gather_slots();
-        sim.evaluate_forces();
+        if !sim.contacts.reference_position.is_empty() {
+            sim.update_wall_candidates();
+            sim.update_gather_slots();
+        }
         sim
     }
 

@@ -276,6 +276,57 @@ fn runs_are_bitwise_deterministic_across_thread_counts() {
     );
 }
 
+/// A state saved mid-loading (springs stretched, some contacts sliding) and
+/// resumed from its file, on another thread count, continues exactly as the
+/// uninterrupted run; the same state with its springs forgotten does not.
+#[test]
+fn resumed_state_continues_bit_for_bit() {
+    let mut params = SimParams {
+        n: 200,
+        seed: 5,
+        threads: 1,
+        ..Default::default()
+    };
+    params.preparation.t_start = -0.5;
+    params.preparation.t_global_end = -0.25;
+    let (mut sim, _) = prepare(&params).expect("valid params");
+    let cmd = dem::protocol::LoadingProtocol::linear(0.8, 5e-2).command_at(0.0);
+    sim.set_command(dem::WallId(N_WALLS - 2), cmd);
+    sim.set_command(dem::WallId(N_WALLS - 1), cmd);
+    sim.run(2000);
+    let path = std::env::temp_dir().join(format!(
+        "granular-state-{}-{DIM}d.bin",
+        std::process::id()
+    ));
+    sim.save_state(&path).expect("state written");
+    assert!(
+        sim.contacts.spring.iter().any(|s| *s != dem::math::tangent_zero()),
+        "the saved state should carry stretched springs"
+    );
+    sim.run(2000);
+    let uninterrupted = postcard::to_stdvec(&sim.state()).unwrap();
+
+    let mut resumed = Simulation::<LinearSpringDashpot>::load_state(&path, 2).expect("state read");
+    resumed.run(2000);
+    assert!(resumed.time() == sim.time() && resumed.step_count() == sim.step_count());
+    assert!(
+        postcard::to_stdvec(&resumed.state()).unwrap() == uninterrupted,
+        "resumed run differs from the uninterrupted one"
+    );
+
+    let mut forgetful = Simulation::<LinearSpringDashpot>::load_state(&path, 1).unwrap();
+    forgetful.contacts.reset_springs();
+    forgetful.run(2000);
+    assert!(postcard::to_stdvec(&forgetful.state()).unwrap() != uninterrupted);
+
+    // A damaged file is an error that says what it is, not a panic.
+    let bytes = std::fs::read(&path).unwrap();
+    std::fs::write(&path, &bytes[..bytes.len() / 2]).unwrap();
+    let err = Simulation::<LinearSpringDashpot>::load_state(&path, 1).err().expect("truncated file rejected");
+    assert!(err.to_string().starts_with("state file"), "{err}");
+    std::fs::remove_file(&path).ok();
+}
+
 /// A tangential spring survives a rebuild of the candidate list: a pair
 /// kept in contact while one grain spins stretches its spring; rebuilding
 /// the list (as when another grain moved far) keeps that stretch exactly.
