@@ -294,3 +294,32 @@ def test_prepared_packing_saved_and_loaded_gives_the_same_loading(ros, processes
     ctl_o = [(w.time, list(w.position)) for w in other.states() if w.time >= 0]
     assert ctl_o[0] == (ctl_p[0][0], ctl_p[0][1])       # the same packing at t = 0 ...
     assert ctl_o[-1][1] != ctl_p[-1][1]                 # ... loaded with less friction
+
+
+def test_resumed_state_continues_as_the_uninterrupted_run(ros, processes, binaries, tmp_path):
+    """save_state mid-loading (t = 1.5, springs stretched), then resume_file:
+    the resumed run's Walls equal the uninterrupted run's, bit for bit,
+    step numbers and strain included."""
+    state = tmp_path / "state.bin"
+    full, sim = run_controlled(ros, processes, binaries, force_step, t_end=3.0,
+                               extra=("-p", f"save_state:={state}", "-p", "save_state_at:=1.5"))
+    assert state.exists(), "".join(sim.stderr_tail)
+    key = lambda w: (w.step, w.time, list(w.position), list(w.velocity),  # noqa: E731
+                     list(w.contact_force), list(w.applied_force), w.deviatoric_strain)
+    whole = [key(w) for w in full.states() if w.time >= 1.5]
+    full.close(ros)
+    resumed, _ = run_controlled(ros, processes, binaries, force_step, t_end=3.0,
+                                extra=("-p", f"resume_file:={state}"))
+    again = [key(w) for w in resumed.states() if w.time >= 0]
+    assert again[0][1] >= 1.5 and len(again) > 10
+    assert again == whole
+    assert resumed.run[0].n == 16
+
+
+def test_bad_resume_file_exits_2(tmp_path, binaries, domain_id):
+    bad = tmp_path / "state.bin"
+    bad.write_bytes(b"not a state")
+    res = subprocess.run([binaries["simulator"], "--ros-args", "-p", f"resume_file:={bad}"],
+                         env=env_for(domain_id), capture_output=True, text=True, timeout=60)
+    assert res.returncode == 2
+    assert "resume_file" in res.stderr and str(bad) in res.stderr, res.stderr

@@ -66,6 +66,9 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     pub(crate) step: u64,
     pub(crate) origin_step: u64,
     pub(crate) origin_time: f64,
+    /// Box lengths when the clock was set: the reference of the strain
+    /// (model.md sec. 6), the box at the start of loading.
+    pub(crate) origin_box: [f64; DIM],
     /// Bit `k` set when grain `i` touches wall `k`.
     pub wall_touch: Vec<u8>,
     pool: WorkerPool,
@@ -144,6 +147,7 @@ impl<L: ContactLaw> Simulation<L> {
         threads: usize,
     ) -> Self {
         let n = grains.len();
+        let origin_box = std::array::from_fn(|a| walls.length(a));
         let mut sim = Simulation {
             contacts,
             wall_touch: vec![0; n],
@@ -157,6 +161,7 @@ impl<L: ContactLaw> Simulation<L> {
             step: 0,
             origin_step: 0,
             origin_time: t,
+            origin_box,
             pool: WorkerPool::new(threads),
             block_wall_force: vec![[0.0; N_WALLS]; n.div_ceil(BLOCK)],
             simd: true,
@@ -198,6 +203,13 @@ impl<L: ContactLaw> Simulation<L> {
     pub fn set_time(&mut self, t: f64) {
         self.origin_time = t;
         self.origin_step = self.step;
+        self.origin_box = std::array::from_fn(|a| self.walls.length(a));
+    }
+
+    /// Box lengths when the clock was last set (at the end of preparation:
+    /// the start of loading), the reference of the strain.
+    pub fn origin_box(&self) -> [f64; DIM] {
+        self.origin_box
     }
 
     /// Number of threads in use.

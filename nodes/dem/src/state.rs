@@ -39,6 +39,7 @@ pub struct SimulationState<L> {
     pub step: u64,
     pub origin_step: u64,
     pub origin_time: f64,
+    pub origin_box: Vec<f64>,
     pub wall_touch: Vec<u8>,
 }
 
@@ -81,6 +82,7 @@ impl<L: ContactLaw + Serialize + DeserializeOwned> Simulation<L> {
             step: self.step,
             origin_step: self.origin_step,
             origin_time: self.origin_time,
+            origin_box: self.origin_box.to_vec(),
             wall_touch: self.wall_touch.clone(),
         }
     }
@@ -101,6 +103,7 @@ impl<L: ContactLaw + Serialize + DeserializeOwned> Simulation<L> {
             ("contacts", c.spring.len() == c.pairs.len() && c.status.len() == c.pairs.len()),
             ("contacts.reference_position", c.reference_position.len() == n),
             ("wall_touch", s.wall_touch.len() == n),
+            ("origin_box", s.origin_box.len() == DIM),
         ];
         if let Some((what, _)) = lengths.iter().find(|(_, ok)| !ok) {
             return Err(StateError::Length(what));
@@ -119,6 +122,7 @@ impl<L: ContactLaw + Serialize + DeserializeOwned> Simulation<L> {
         sim.transitions = s.transitions;
         sim.step = s.step;
         sim.origin_step = s.origin_step;
+        sim.origin_box.copy_from_slice(&s.origin_box);
         sim.wall_touch = s.wall_touch;
         Ok(sim)
     }
@@ -134,6 +138,13 @@ impl<L: ContactLaw + Serialize + DeserializeOwned> Simulation<L> {
 
     /// Reads a state written by [`Self::save_state`].
     pub fn load_state(path: &Path, threads: usize) -> Result<Self, StateError> {
+        Self::from_state(SimulationState::read(path)?, threads)
+    }
+}
+
+impl<L: DeserializeOwned> SimulationState<L> {
+    /// Reads a state file written by [`Simulation::save_state`].
+    pub fn read(path: &Path) -> Result<Self, StateError> {
         let bytes = std::fs::read(path)?;
         // The header first: a file of another format or dimension is named
         // as such rather than failing to decode.
@@ -146,6 +157,6 @@ impl<L: ContactLaw + Serialize + DeserializeOwned> Simulation<L> {
         if header.dim != DIM {
             return Err(StateError::Dimension { found: header.dim });
         }
-        Self::from_state(postcard::from_bytes(&bytes)?, threads)
+        Ok(postcard::from_bytes(&bytes)?)
     }
 }

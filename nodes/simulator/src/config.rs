@@ -2,7 +2,8 @@
 //! `preparation.t_start`, `failure.strain_threshold`) plus the node's own.
 
 use granular_dem2d::packing::PackingFile;
-use granular_dem2d::SimParams;
+use granular_dem2d::{SimParams, SimulationState};
+use std::path::PathBuf;
 use granular_ros::{Declarations, ParamError, Params};
 
 /// Unit, doc and range (as `SimParams::validate` checks it) of each engine parameter.
@@ -127,6 +128,10 @@ pub struct Config {
     pub max_wall_force: f64,
     /// A prepared packing to load instead of preparing (its n, law, dt, f0 replace the config's).
     pub packing: Option<PackingFile>,
+    /// A saved state to resume instead of preparing.
+    pub resume: Option<SimulationState<granular_dem2d::LinearSpringDashpot>>,
+    /// Where to save the state, and at which sim time (None: end of preparation).
+    pub save_state: Option<(PathBuf, Option<f64>)>,
 }
 
 fn is_engine_key(k: &str) -> bool {
@@ -222,6 +227,10 @@ pub fn declarations() -> Declarations {
         "commands with a larger force are rejected",
     )
     .greater_than(0.0);
+    d.string("save_state", "", "write the full state (springs included) to this file at save_state_at, to resume bit for bit with resume_file; empty: none");
+    d.optional_float("save_state_at", "T", "sim time of the save (the first control step at or after it); null: the end of preparation (t = 0)")
+        .at_least(0.0);
+    d.string("resume_file", "", "resume from a state written by save_state instead of preparing (its grains, walls, commands, law and clock); empty: prepare");
     d.string("packing_file", "", "start loading from this prepared packing (`dem prepare --out`, JSON) instead of preparing: its n, kn, kt, damping, density, m_wall, dt and f0 replace the parameters'; mu and the rest still apply; empty: prepare");
     d
 }
@@ -240,6 +249,22 @@ impl Config {
         q.t_global_end = p.opt_f64(GLOBAL_END).unwrap_or(0.8 * q.t_start);
         sim.validate()
             .map_err(|e| p.error(e.key, format!("{}: {}", e.value, e.reason)))?;
+        let resume = match p.str("resume_file") {
+            "" => None,
+            path => {
+                let s = SimulationState::read(std::path::Path::new(path))
+                    .map_err(|e| p.error("resume_file", format!("{path}: {e}")))?;
+                sim.n = s.grains.len();
+                Some(s)
+            }
+        };
+        let save_state = match p.str("save_state") {
+            "" => None,
+            path => Some((PathBuf::from(path), p.opt_f64("save_state_at"))),
+        };
+        if resume.is_some() && !p.str("packing_file").is_empty() {
+            return Err(p.error("resume_file", "give resume_file or packing_file, not both"));
+        }
         let packing = match p.str("packing_file") {
             "" => None,
             path => {
@@ -267,6 +292,8 @@ impl Config {
             stop_after_failure: p.opt_f64("stop_after_failure"),
             max_wall_force: p.f64("max_wall_force"),
             packing,
+            resume,
+            save_state,
         })
     }
 }

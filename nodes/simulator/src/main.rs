@@ -160,8 +160,9 @@ impl Node {
     fn run(mut self, config_yaml: String) -> Result<i32, BoxError> {
         let cfg = self.cfg.clone();
         let log = self.ros.log.clone();
-        let (sim, prep_report) = match &cfg.packing {
-            Some(p) => {
+        let (sim, prep_report) = match (&cfg.resume, &cfg.packing) {
+            (Some(state), _) => (Simulation::from_state(state.clone(), cfg.sim.threads)?, None),
+            (None, Some(p)) => {
                 // Friction is the run's choice; the springs of a prepared packing are zero.
                 let mut p = p.clone();
                 p.params.mu = cfg.sim.mu;
@@ -169,7 +170,7 @@ impl Node {
                 sim.transitions = Default::default(); // counted from t = 0, as after preparing
                 (sim, None)
             }
-            None => {
+            (None, None) => {
                 let (sim, report) = preparation::start(&cfg.sim)?;
                 (sim, Some(report))
             }
@@ -189,6 +190,7 @@ impl Node {
         })?;
         let origin = match &prep_report {
             Some(_) => format!("preparing from t = {}", cfg.sim.preparation.t_start),
+            None if cfg.resume.is_some() => format!("resumed resume_file at t = {}", sim.time()),
             None => format!("loaded packing_file at t = {}", sim.time()),
         };
         log.info(format!(
@@ -216,7 +218,7 @@ impl Node {
                 "discarded {stale} wall commands received during preparation"
             ));
         }
-        let reference: [f64; DIM] = std::array::from_fn(|a| sim.walls.length(a));
+        let reference = sim.origin_box();
         let mut detector = FailureDetector::new(cfg.sim.failure.clone());
         let mut failure_time = None;
         let eps = 1e-6 * sim.dt;
@@ -227,6 +229,7 @@ impl Node {
         let mut last_command = Instant::now();
         let mut holding = false;
         let mut snapshots = 0u64;
+        let mut saved = false;
         log.info(format!(
             "prepared: L = {:.5} x {:.5}; loading",
             reference[0], reference[1]
@@ -248,6 +251,15 @@ impl Node {
             self.pubs.clock.publish(Clock {
                 clock: Time::from_secs_f64(t),
             })?;
+            if let Some((path, at)) = &cfg.save_state {
+                if !saved && t >= at.unwrap_or(0.0) - eps {
+                    saved = true;
+                    match sim.save_state(path) {
+                        Ok(()) => log.info(format!("state at t = {t:.6} saved to {}", path.display())),
+                        Err(e) => log.error(format!("save_state {}: {e}", path.display())),
+                    }
+                }
+            }
             if snapshot_cadence.due(t, eps) {
                 self.publish_snapshot(&sim);
                 snapshots += 1;
