@@ -323,3 +323,41 @@ def test_bad_resume_file_exits_2(tmp_path, binaries, domain_id):
                          env=env_for(domain_id), capture_output=True, text=True, timeout=60)
     assert res.returncode == 2
     assert "resume_file" in res.stderr and str(bad) in res.stderr, res.stderr
+
+
+def test_lockstep_pauses_without_controller_and_resumes(ros, processes, binaries):
+    """The controller falls silent at t >= 1 for longer than command_timeout_s:
+    the simulator says it paused (/rosout), waits, and when the controller
+    answers again goes on from the same step; nothing is lost or repeated:
+    the run equals one that never paused, bit for bit."""
+    logs = []
+    ros.node("rosout_listener").create_subscription(Log, "/rosout", logs.append, ROSOUT)
+    silent = {"from": None}
+
+    class Silent(Controller):
+        def on_walls(self, w):
+            if w.time >= 1.0 and silent["from"] is None:
+                silent["from"] = time.monotonic()
+            if silent["from"] is not None and time.monotonic() - silent["from"] < 3.0:
+                self.walls.append(w)   # seen, not answered
+                return
+            super().on_walls(w)
+
+    ctl = Silent(ros, force_step)
+    sim = start(processes, binaries, ros.domain, "simulator", *SMALL_RUN, "-p", "t_end:=3.0",
+                "-p", "command_timeout_s:=1.0")
+    assert wait_exit(ros, sim, 90) == 0, "".join(sim.stderr_tail)
+    ros.spin_until(lambda: any("resuming" in m.msg for m in logs), 10, "the resume on /rosout")
+    # (The first state may pause too, while the controller is discovered.)
+    paused = [m.msg for m in logs if "paused, waiting for a controller" in m.msg
+              and "t = 0.000000" not in m.msg]
+    assert len(paused) == 1, [m.msg for m in logs]
+    states = [w for w in ctl.states() if w.time >= 0]
+    run = ctl.run[0]
+    per = round(run.control_period / run.dt)
+    assert all(b.step - a.step == per for a, b in zip(states, states[1:]))
+    assert states[-1].time >= 3.0
+    ctl.close(ros)
+    steady, _ = run_controlled(ros, processes, binaries, force_step)
+    assert [(w.step, list(w.position)) for w in steady.states() if w.time >= 0] == \
+           [(w.step, list(w.position)) for w in states]

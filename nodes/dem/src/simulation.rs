@@ -124,7 +124,16 @@ impl<L: ContactLaw> Simulation<L> {
         t: f64,
         threads: usize,
     ) -> Self {
-        let mut sim = Self::with_sets(grains, walls, ContactSet::new(skin), law, mu, dt, t, threads);
+        let mut sim = Self::with_sets(
+            grains,
+            walls,
+            ContactSet::new(skin),
+            law,
+            mu,
+            dt,
+            t,
+            threads,
+        );
         sim.contacts.rebuild(&sim.grains);
         sim.update_wall_candidates();
         sim.update_gather_slots();

@@ -99,9 +99,18 @@ impl<L: ContactLaw + Serialize + DeserializeOwned> Simulation<L> {
         let n = s.grains.radius.len();
         let c = &s.contacts;
         let lengths = [
-            ("grains", s.grains.position.len() == n && s.grains.velocity.len() == n),
-            ("contacts", c.spring.len() == c.pairs.len() && c.status.len() == c.pairs.len()),
-            ("contacts.reference_position", c.reference_position.len() == n),
+            (
+                "grains",
+                s.grains.position.len() == n && s.grains.velocity.len() == n,
+            ),
+            (
+                "contacts",
+                c.spring.len() == c.pairs.len() && c.status.len() == c.pairs.len(),
+            ),
+            (
+                "contacts.reference_position",
+                c.reference_position.len() == n,
+            ),
             ("wall_touch", s.wall_touch.len() == n),
             ("origin_box", s.origin_box.len() == DIM),
         ];

@@ -294,13 +294,14 @@ fn resumed_state_continues_bit_for_bit() {
     sim.set_command(dem::WallId(N_WALLS - 2), cmd);
     sim.set_command(dem::WallId(N_WALLS - 1), cmd);
     sim.run(2000);
-    let path = std::env::temp_dir().join(format!(
-        "granular-state-{}-{DIM}d.bin",
-        std::process::id()
-    ));
+    let path =
+        std::env::temp_dir().join(format!("granular-state-{}-{DIM}d.bin", std::process::id()));
     sim.save_state(&path).expect("state written");
     assert!(
-        sim.contacts.spring.iter().any(|s| *s != dem::math::tangent_zero()),
+        sim.contacts
+            .spring
+            .iter()
+            .any(|s| *s != dem::math::tangent_zero()),
         "the saved state should carry stretched springs"
     );
     sim.run(2000);
@@ -322,7 +323,9 @@ fn resumed_state_continues_bit_for_bit() {
     // A damaged file is an error that says what it is, not a panic.
     let bytes = std::fs::read(&path).unwrap();
     std::fs::write(&path, &bytes[..bytes.len() / 2]).unwrap();
-    let err = Simulation::<LinearSpringDashpot>::load_state(&path, 1).err().expect("truncated file rejected");
+    let err = Simulation::<LinearSpringDashpot>::load_state(&path, 1)
+        .err()
+        .expect("truncated file rejected");
     assert!(err.to_string().starts_with("state file"), "{err}");
     std::fs::remove_file(&path).ok();
 }

@@ -3,8 +3,8 @@
 
 use granular_dem2d::packing::PackingFile;
 use granular_dem2d::{SimParams, SimulationState};
-use std::path::PathBuf;
 use granular_ros::{Declarations, ParamError, Params};
+use std::path::PathBuf;
 
 /// Unit, doc and range (as `SimParams::validate` checks it) of each engine parameter.
 /// Time unit T = L sqrt(rho/p).
@@ -123,6 +123,7 @@ pub struct Config {
     pub snapshot_max_rate_hz: f64,
     pub preparation_report_period: f64,
     pub command_timeout_s: f64,
+    pub pause_limit_s: f64,
     pub t_end: Option<f64>,
     pub stop_after_failure: Option<f64>,
     pub max_wall_force: f64,
@@ -207,7 +208,8 @@ pub fn declarations() -> Declarations {
         "sim time between Observables and ParticleStates during preparation (t < 0); 0: none",
     )
     .at_least(0.0);
-    d.float("command_timeout_s", 60.0, "s", "lockstep: wall-clock wait for a command before stopping with status 3 (0: forever); free: after this long without commands the wall forces are held (rates set to 0)").at_least(0.0);
+    d.float("command_timeout_s", 10.0, "s", "lockstep: wall-clock wait for a command before the run pauses (says so on /rosout, resumes at the same step when a command comes; 0: never pauses); free: after this long without commands the wall forces are held (rates set to 0)").at_least(0.0);
+    d.float("pause_limit_s", 0.0, "s", "lockstep: stop with status 3 after paused this long; 0: stay paused until a controller answers or shutdown").at_least(0.0);
     d.optional_float(
         "t_end",
         "T",
@@ -288,6 +290,7 @@ impl Config {
             snapshot_max_rate_hz: p.f64("snapshot_max_rate_hz"),
             preparation_report_period: p.f64("preparation_report_period"),
             command_timeout_s: p.f64("command_timeout_s"),
+            pause_limit_s: p.f64("pause_limit_s"),
             t_end: p.opt_f64("t_end"),
             stop_after_failure: p.opt_f64("stop_after_failure"),
             max_wall_force: p.f64("max_wall_force"),

@@ -161,7 +161,10 @@ impl Node {
         let cfg = self.cfg.clone();
         let log = self.ros.log.clone();
         let (sim, prep_report) = match (&cfg.resume, &cfg.packing) {
-            (Some(state), _) => (Simulation::from_state(state.clone(), cfg.sim.threads)?, None),
+            (Some(state), _) => (
+                Simulation::from_state(state.clone(), cfg.sim.threads)?,
+                None,
+            ),
             (None, Some(p)) => {
                 // Friction is the run's choice; the springs of a prepared packing are zero.
                 let mut p = p.clone();
@@ -255,7 +258,9 @@ impl Node {
                 if !saved && t >= at.unwrap_or(0.0) - eps {
                     saved = true;
                     match sim.save_state(path) {
-                        Ok(()) => log.info(format!("state at t = {t:.6} saved to {}", path.display())),
+                        Ok(()) => {
+                            log.info(format!("state at t = {t:.6} saved to {}", path.display()))
+                        }
                         Err(e) => log.error(format!("save_state {}: {e}", path.display())),
                     }
                 }
@@ -307,8 +312,8 @@ impl Node {
                     }
                     Wait::TimedOut => {
                         log.error(format!(
-                            "no wall command valid from t = {t} within command_timeout_s = {} s; stopping",
-                            cfg.command_timeout_s
+                            "paused for pause_limit_s = {} s at t = {t}; stopping",
+                            cfg.pause_limit_s
                         ));
                         break EXIT_COMMAND_TIMEOUT;
                     }
@@ -442,9 +447,13 @@ impl Node {
     }
 
     /// Lockstep: waits for a command answering the state at `t`,
-    /// re-publishing `walls` every second for controllers that joined late.
+    /// re-publishing `walls` every second for controllers that joined late
+    /// or came back. After `command_timeout_s` the run is paused (and says
+    /// so); it resumes at the same step when a command comes, or stops after
+    /// `pause_limit_s` more.
     fn wait_for_command(&mut self, t: f64, walls: &Walls) -> Wait {
         let start = Instant::now();
+        let mut paused: Option<Instant> = None;
         let eps = 1e-9 * self.cfg.control_period;
         let mut next_resend = start + Duration::from_secs(1);
         loop {
@@ -454,6 +463,14 @@ impl Node {
             ) {
                 Ok(c) => {
                     if self.accept(c, t, eps) {
+                        if let Some(p) = paused {
+                            self.ros.log.info(format!(
+                                "a controller answered after {:.1} s paused; resuming at t = {t:.6} (step {})",
+                                p.elapsed().as_secs_f64() + self.cfg.command_timeout_s,
+                                walls.step
+                            ));
+                            return Wait::Released;
+                        }
                         let waited = start.elapsed();
                         if self.stats.first_wait.is_none() {
                             self.stats.first_wait = Some(waited);
@@ -472,8 +489,22 @@ impl Node {
                 return Wait::Shutdown;
             }
             let timeout = self.cfg.command_timeout_s;
-            if timeout > 0.0 && start.elapsed().as_secs_f64() > timeout {
-                return Wait::TimedOut;
+            match paused {
+                None if timeout > 0.0 && start.elapsed().as_secs_f64() > timeout => {
+                    self.ros.log.warn(format!(
+                        "no wall command valid from t = {t:.6} (step {}) within command_timeout_s = {timeout} s: \
+                         paused, waiting for a controller",
+                        walls.step
+                    ));
+                    paused = Some(Instant::now());
+                }
+                Some(p)
+                    if self.cfg.pause_limit_s > 0.0
+                        && p.elapsed().as_secs_f64() > self.cfg.pause_limit_s =>
+                {
+                    return Wait::TimedOut;
+                }
+                _ => {}
             }
             if Instant::now() >= next_resend {
                 next_resend += Duration::from_secs(1);
