@@ -26,6 +26,7 @@ pub mod precursor;
 pub mod report;
 pub mod solve;
 pub mod stiffness;
+pub mod structure;
 pub mod system;
 pub mod trigger;
 
