@@ -449,8 +449,7 @@ pub fn local_fields(
 ) -> (Vec<f64>, Vec<f64>) {
     let occupancy = lattices.occupancy();
     let (mut ms, mut vr) = (Vec::new(), Vec::new());
-    for l in 0..4 {
-        let a = &lattices.assignment[l];
+    for (l, (a, occupied)) in lattices.assignment.iter().zip(&occupancy).enumerate() {
         let (mut sum, mut count) = (vec![0.0; lattices.boxes()], vec![0usize; lattices.boxes()]);
         for r in rolling {
             if a[r.i] == a[r.j] {
@@ -459,7 +458,7 @@ pub fn local_fields(
             }
         }
         for b in 0..lattices.boxes() {
-            if occupancy[l][b] > 0 {
+            if occupied[b] > 0 {
                 ms.push(local.sliding[l][b] as f64);
                 vr.push(if count[b] > 0 {
                     sum[b] / count[b] as f64
