@@ -213,6 +213,48 @@ mod tests {
         assert!((t_component(f.tangential) - expected).abs() < 1e-12);
     }
 
+    /// 3D: the normal turns about z by 2 rad (a sphere rolling round its
+    /// partner) while the pair is sheared along the turn and along z: the
+    /// spring and the force stay in the turning tangent plane, the force never
+    /// exceeds mu F_n, and once sliding it equals mu F_n with status S.
+    #[cfg(feature = "dim3")]
+    #[test]
+    fn coulomb_cap_holds_in_a_rotating_tangent_plane() {
+        let law = law();
+        let (mu, dt) = (0.25, 1e-4);
+        let mut spring = crate::math::tangent_zero();
+        let mut slid = 0;
+        for step in 0..2000 {
+            let th = 1e-3 * step as f64;
+            let normal = Vector::new(th.cos(), th.sin(), 0.0);
+            let along_turn = Vector::new(-th.sin(), th.cos(), 0.0);
+            let k = PairKinematics {
+                normal,
+                overlap: -1e-3,
+                overlap_rate: 0.0,
+                tangential_rate: along_turn * 0.004 + Vector::new(0.0, 0.0, 0.006),
+            };
+            let f = law.pair_force(&k, &mut spring, mu, dt);
+            let cap = mu * f.normal;
+            assert!(
+                spring.dot(&normal).abs() < 1e-15,
+                "step {step}: spring off the plane"
+            );
+            assert!(f.tangential.dot(&normal).abs() < 1e-12, "step {step}");
+            assert!(f.tangential.norm() <= cap * (1.0 + 1e-12), "step {step}");
+            if f.status == ContactStatus::Sliding {
+                slid += 1;
+                assert!(
+                    (f.tangential.norm() - cap).abs() < 1e-12 * cap,
+                    "step {step}"
+                );
+                assert!((spring.norm() * law.kt - cap).abs() < 1e-12 * cap);
+            }
+        }
+        // kt |rate| dt per step reaches the cap after ~350 steps; it slides on.
+        assert!(slid > 1500, "sliding steps: {slid}");
+    }
+
     #[test]
     fn normal_force_is_never_attractive() {
         let mut k = sheared(0.0);
