@@ -12,7 +12,11 @@ simulator:
     sync_mode: lockstep
     control_period: 0.1
     observables_period: 0.1
-    snapshot_period: 1.0
+    # A snapshot every control period, uncapped (N = 16 snapshots are ~2 KB):
+    # the analyzer's stiffness analysis needs them to resolve the trigger of
+    # failure (model.md 7), which takes a fraction of a time unit.
+    snapshot_period: 0.1
+    snapshot_max_rate_hz: 0.0
     failure:
       strain_threshold: 0.05
     stop_after_failure: 20.0

@@ -3,21 +3,27 @@
 //! model.md 6 and 8), prints progress, and with `output_dir` set writes the
 //! run files (summary.json, timeseries.csv, alerts.jsonl, final_packing.json).
 //!
-//! The stiffness analysis (model.md 7) will hang off [`Analyzer::on_snapshot`]
-//! and publish from this node (next issue).
+//! The stiffness analysis (model.md 7) runs on each snapshot at t >= 0 on a
+//! worker thread (`stiffness::Worker`, newest snapshot wins) and publishes a
+//! StiffnessReport per analysed snapshot, with instability and null-mode
+//! alerts.
 
 mod output;
 mod record;
+mod stiffness;
 
 use granular_analysis::precursor::{
     FailureCriteria, Localization, MonitorEvent, Precursor, PrecursorCriteria, RunMonitor,
 };
+use granular_analysis::{AnalysisConfig, MacroObservation, TriggerCriteria};
 use granular_msgs::msg::{
-    Alert, Contacts, Observables, ParticleStates, RunDescription, WallCommand, Walls,
+    Alert, Contacts, Observables, ParticleStates, RunDescription, StiffnessReport, WallCommand,
+    Walls,
 };
 use granular_ros::{qos, Declarations, Logger, Params, RosNode, Startup};
 use output::{Output, SummaryInput};
 use record::{Joined, Joiner, LoadingRate, RunInfo};
+use stiffness::{ForceRates, History, Material, Outcome, Worker};
 use serde_json::json;
 use std::collections::VecDeque;
 use std::path::PathBuf;
@@ -109,7 +115,59 @@ fn declarations() -> Declarations {
         "the snapshot nearest to the E_kin peak locates a precursor if at most this far from it",
     )
     .at_least(0.0);
+    let a = AnalysisConfig::default();
+    let t = TriggerCriteria::default();
+    d.boolean(
+        "stiffness.enabled",
+        true,
+        "run the stiffness analysis (model.md 7) on each snapshot at t >= 0 and publish `stiffness`",
+    );
+    d.int(
+        "stiffness.max_grains",
+        4096,
+        "grains",
+        "no stiffness analysis above this N (the sparse solve of a large N costs seconds)",
+    )
+    .at_least(1.0);
+    d.int(
+        "stiffness.dense_max_dofs",
+        a.dense_max_dofs as i64,
+        "dofs",
+        "dense k (SVD, kernel, null modes) up to this size, sparse (faer, damped least squares, no kernel) above",
+    )
+    .at_least(1.0);
+    d.float(
+        "stiffness.singular_value_cut",
+        a.singular_value_cut,
+        "",
+        "singular values below this times the largest count as zero (pseudo-inverse, kernel) [2.59-2.62]",
+    )
+    .greater_than(0.0)
+    .less_than(1.0);
+    d.float(
+        "stiffness.null_mode_overlap",
+        t.null_mode_overlap,
+        "",
+        "overlap |v.v0|/|v||v0| with the motion or load from which a new null mode counts as a failure trigger",
+    )
+    .greater_than(0.0)
+    .at_most(1.0);
+    d.float(
+        "stiffness.trigger_window",
+        10.0,
+        "T",
+        "the trigger is classified from the reports from t_fail - this on",
+    )
+    .greater_than(0.0);
     d
+}
+
+/// Settings of the stiffness analysis.
+struct StiffnessConfig {
+    max_grains: u32,
+    analysis: AnalysisConfig,
+    trigger: TriggerCriteria,
+    trigger_window: f64,
 }
 
 /// The node's settings.
@@ -122,6 +180,8 @@ struct Config {
     wall_speed_threshold: Option<f64>,
     snapshot_topics: Option<(String, String)>,
     precursor: PrecursorCriteria,
+    /// `None`: stiffness analysis off.
+    stiffness: Option<StiffnessConfig>,
 }
 
 impl Config {
@@ -155,6 +215,19 @@ impl Config {
                 spike_lead: p.f64("precursor.spike_lead"),
                 snapshot_tolerance: p.f64("precursor.snapshot_tolerance"),
             },
+            stiffness: p.bool("stiffness.enabled").then(|| StiffnessConfig {
+                max_grains: p.i64("stiffness.max_grains").clamp(1, u32::MAX as i64) as u32,
+                analysis: AnalysisConfig {
+                    dense_max_dofs: p.i64("stiffness.dense_max_dofs") as usize,
+                    singular_value_cut: p.f64("stiffness.singular_value_cut"),
+                    ..AnalysisConfig::default()
+                },
+                trigger: TriggerCriteria {
+                    null_mode_overlap: p.f64("stiffness.null_mode_overlap"),
+                    ..TriggerCriteria::default()
+                },
+                trigger_window: p.f64("stiffness.trigger_window"),
+            }),
         })
     }
 }
@@ -167,6 +240,14 @@ enum Input {
     Contacts(Contacts),
     Run(RunDescription),
     Command(WallCommand),
+    /// A snapshot analysed by the stiffness worker.
+    Stiffness(Outcome),
+}
+
+/// The node's publishers.
+struct Pubs {
+    alerts: ros2_client::Publisher<Alert>,
+    stiffness: ros2_client::Publisher<StiffnessReport>,
 }
 
 /// Forwards a subscription into the merged channel.
@@ -210,10 +291,26 @@ struct Analyzer {
     progress_at: (Instant, u64),
     alerts_sent: usize,
     rate: LoadingRate,
+    force_rates: ForceRates,
+    worker: Option<Worker>,
+    /// The newest snapshot at t >= 0 waiting for its Walls.
+    to_analyse: Option<(ParticleStates, Contacts)>,
+    /// Step of the last snapshot handed to the worker (the prepared state
+    /// may come twice with the same step).
+    analysed_step: Option<u64>,
+    history: History,
+    was_unstable: bool,
+    /// Reports published.
+    reports: usize,
+    stiffness_errors: usize,
+    /// Why snapshots are not analysed (logged once).
+    stiffness_off: Option<String>,
+    /// Where the worker sends its outcomes (the merged input channel).
+    stiffness_tx: mpsc::Sender<Input>,
 }
 
 impl Analyzer {
-    fn new(cfg: Config, log: Logger) -> Analyzer {
+    fn new(cfg: Config, log: Logger, stiffness_tx: mpsc::Sender<Input>) -> Analyzer {
         let out = cfg.output_dir.as_ref().map(|d| {
             Output::create(d).unwrap_or_else(|e| {
                 log.error(format!("cannot write to {}: {e}", d.display()));
@@ -242,10 +339,20 @@ impl Analyzer {
             progress_at: (Instant::now(), 0),
             alerts_sent: 0,
             rate: LoadingRate::default(),
+            force_rates: ForceRates::default(),
+            worker: None,
+            to_analyse: None,
+            analysed_step: None,
+            history: History::default(),
+            was_unstable: false,
+            reports: 0,
+            stiffness_errors: 0,
+            stiffness_off: None,
+            stiffness_tx,
         }
     }
 
-    fn handle(&mut self, input: Input, alerts: &ros2_client::Publisher<Alert>) {
+    fn handle(&mut self, input: Input, pubs: &Pubs) {
         let joined = match input {
             Input::Obs(o) => {
                 self.see_step(o.step);
@@ -258,7 +365,9 @@ impl Analyzer {
                 if self.recent_walls.len() > 64 {
                     self.recent_walls.pop_front();
                 }
-                self.joiner.push_walls(w)
+                let out = self.joiner.push_walls(w);
+                self.dispatch_analysis();
+                out
             }
             Input::States(s) => {
                 self.see_step(s.step);
@@ -273,6 +382,7 @@ impl Analyzer {
                 vec![]
             }
             Input::Command(c) => {
+                self.force_rates.push(&c);
                 let dim = self.info.as_ref().map_or(2, |i| i.dim);
                 let hi = record::loaded_walls(dim).1;
                 if let Some(k) = c.wall.iter().position(|w| w == hi) {
@@ -291,9 +401,13 @@ impl Analyzer {
                 self.info = Some(info);
                 vec![]
             }
+            Input::Stiffness(o) => {
+                self.on_stiffness(o, pubs);
+                vec![]
+            }
         };
         for j in joined {
-            self.on_sample(j, alerts);
+            self.on_sample(j, &pubs.alerts);
         }
     }
 
@@ -326,6 +440,7 @@ impl Analyzer {
             }
         }
         let sample = record::sample(&j);
+        self.history.push_kinetic(sample.time, sample.kinetic_energy);
         let events = self.monitor.as_mut().expect("started").observe(&sample);
         for e in events {
             match e {
@@ -468,11 +583,140 @@ impl Analyzer {
         ) {
             m.precursor.add_snapshot(l);
         }
-        // Stiffness analysis (model.md 7, next issue): build a
-        // granular_analysis::ContactNetwork from `s` and `c` here, run
-        // `granular_analysis::analyze`, publish the report and fill the
-        // summary's "stiffness" key.
+        if self.cfg.stiffness.is_some()
+            && s.time >= 0.0
+            && self.analysed_step.is_none_or(|a| s.step > a)
+        {
+            self.to_analyse = Some((s.clone(), c.clone()));
+            self.dispatch_analysis();
+        }
         self.final_snapshot = Some((s, c));
+    }
+
+    /// Hands the waiting snapshot to the worker once the Walls of its step
+    /// (or a later one: the exact step was lost) have arrived.
+    fn dispatch_analysis(&mut self) {
+        let Some(step) = self.to_analyse.as_ref().map(|(s, _)| s.step) else {
+            return;
+        };
+        let Some(k) = self.recent_walls.iter().rposition(|w| w.step <= step) else {
+            return;
+        };
+        let exact = self.recent_walls[k].step == step;
+        if !exact && self.recent_walls.back().is_none_or(|w| w.step <= step) {
+            return; // wait for the Walls of this step
+        }
+        let (s, c) = self.to_analyse.take().expect("checked");
+        self.analysed_step = Some(step);
+        let cfg = self.cfg.stiffness.as_ref().expect("analysis on");
+        let material = match self.info.as_ref().map(Material::of) {
+            Some(Ok(m)) => m,
+            Some(Err(e)) => return self.stiffness_off(e),
+            None => return self.stiffness_off("no RunDescription yet".into()),
+        };
+        if s.n > cfg.max_grains {
+            return self.stiffness_off(format!(
+                "N = {} > stiffness.max_grains = {}",
+                s.n, cfg.max_grains
+            ));
+        }
+        let w = &self.recent_walls[k];
+        let network = match stiffness::network(&s, &c, w, &self.force_rates, &material) {
+            Ok(n) => n,
+            Err(e) => return self.stiffness_off(e),
+        };
+        let observe = |w: &Walls| MacroObservation {
+            time: w.time,
+            deviatoric_stress: w.deviatoric_stress,
+            deviatoric_strain: w.deviatoric_strain,
+        };
+        let job = stiffness::Job {
+            step,
+            kinetic_energy: s.kinetic_energy.iter().sum(),
+            macro_now: observe(w),
+            macro_before: k.checked_sub(1).map(|b| observe(&self.recent_walls[b])),
+            network,
+        };
+        let (analysis, tx) = (cfg.analysis, self.stiffness_tx.clone());
+        self.worker
+            .get_or_insert_with(|| Worker::start(analysis, tx, Input::Stiffness))
+            .submit(job);
+    }
+
+    fn stiffness_off(&mut self, why: String) {
+        if self.stiffness_off.as_ref() != Some(&why) {
+            self.log
+                .warn(format!("stiffness analysis skipped: {why}"));
+            self.stiffness_off = Some(why);
+        }
+    }
+
+    /// One analysed snapshot: publish the report, record it, alert.
+    fn on_stiffness(&mut self, o: Outcome, pubs: &Pubs) {
+        let a = match o.result {
+            Ok(a) => a,
+            Err(e) => {
+                self.stiffness_errors += 1;
+                self.log
+                    .warn(format!("stiffness analysis of step {}: {e}", o.step));
+                return;
+            }
+        };
+        let msg = stiffness::message(o.step, o.kinetic_energy, o.skipped, &a);
+        if let Some(out) = &mut self.out {
+            if let Err(e) = out.stiffness_row(&msg) {
+                self.log.error(format!("stiffness.csv: {e}"));
+            }
+        }
+        // New null modes are relative to the previous report: none on the first.
+        let first = self.reports == 0;
+        self.reports += 1;
+        self.history.push(&a, o.kinetic_energy);
+        let unstable = msg.unstable;
+        if unstable && !self.was_unstable {
+            let text = format!(
+                "unstable at t = {:.3}: v.k.v/v.v = {:.4e}, total stiffness (v.k.v - v.(dc/dt).F) = {:.4e}, v_th.k.v_th/v_th.v_th = {:.4e}",
+                msg.time, msg.scalar_stiffness, msg.total_stiffness, msg.threshold_stiffness
+            );
+            self.log.info(&text);
+            let alert = Alert {
+                stamp: granular_msgs::builtin_interfaces::Time::now(),
+                step: msg.step,
+                time: msg.time,
+                kind: Alert::KIND_INSTABILITY.into(),
+                severity: Alert::WARN,
+                value: msg.total_stiffness,
+                message: format!("{text}; value = total stiffness v.k.v - v.(dc/dt).F [p^2/rho]"),
+            };
+            self.publish(&pubs.alerts, alert, json!({"stiffness": &a.report.threshold.stiffness}));
+        }
+        self.was_unstable = unstable;
+        if msg.new_null_modes > 0 && !first {
+            let overlap = self.cfg.stiffness.as_ref().map_or(1.0, |c| c.trigger.null_mode_overlap);
+            let aligned = msg.new_null_mode_overlap >= overlap;
+            let text = format!(
+                "{} new non-trivial null mode(s) at t = {:.3} ({} in all): largest overlap with motion or load {:.3} ({})",
+                msg.new_null_modes,
+                msg.time,
+                msg.null_modes,
+                msg.new_null_mode_overlap,
+                if aligned { "aligned: can trigger failure" } else { "not aligned" }
+            );
+            self.log.info(&text);
+            let alert = Alert {
+                stamp: granular_msgs::builtin_interfaces::Time::now(),
+                step: msg.step,
+                time: msg.time,
+                kind: Alert::KIND_NULL_MODE.into(),
+                severity: if aligned { Alert::WARN } else { Alert::INFO },
+                value: msg.new_null_mode_overlap,
+                message: format!("{text}; value = largest overlap |v.v0|/(|v||v0|) [dimensionless]"),
+            };
+            self.publish(&pubs.alerts, alert, json!({"null_modes": a.null_modes}));
+        }
+        if let Err(e) = pubs.stiffness.publish(msg) {
+            self.log.error(format!("publishing a stiffness report: {e:?}"));
+        }
     }
 
     /// summary.json and final_packing.json (provisional at failure, final at exit).
@@ -488,6 +732,7 @@ impl Analyzer {
             last_step: self.last_step,
             wall_time_s: self.started.elapsed().as_secs_f64(),
             simulator_failed_at: self.simulator_failed_at,
+            stiffness: self.stiffness_summary(),
             complete,
         });
         if let Err(e) = out.write_json("summary.json", &summary, true) {
@@ -505,6 +750,26 @@ impl Analyzer {
                 self.log.error(format!("final_packing.json: {e}"));
             }
         }
+    }
+
+    /// The stiffness keys of summary.json (all null with the analysis off).
+    fn stiffness_summary(&self) -> serde_json::Value {
+        let t_fail = self
+            .monitor
+            .as_ref()
+            .and_then(RunMonitor::failed)
+            .map(|f| f.t_fail);
+        let Some(cfg) = &self.cfg.stiffness else {
+            return self.history.summary(None, 1.0, &TriggerCriteria::default());
+        };
+        let mut s = self
+            .history
+            .summary(t_fail, cfg.trigger_window, &cfg.trigger);
+        s["reports"] = json!(self.history.reports());
+        s["skipped_snapshots"] = json!(self.worker.as_ref().map_or(0, |w| w.skipped_total));
+        s["errors"] = json!(self.stiffness_errors);
+        s["not_analysed"] = json!(self.stiffness_off);
+        s
     }
 
     /// The parameter, else the commanded rate up to t_fail (or the last sample).
@@ -580,6 +845,14 @@ impl Analyzer {
         matches!((self.stop_at, &self.last), (Some(stop), Some(o)) if o.time >= stop)
     }
 
+    /// Stops the stiffness worker once it has analysed what it holds (its
+    /// outcomes are then in the input channel).
+    fn close_worker(&mut self) {
+        if let Some(w) = &mut self.worker {
+            w.close();
+        }
+    }
+
     fn finish(&mut self, alerts: &ros2_client::Publisher<Alert>) {
         for j in self.joiner.flush() {
             self.on_sample(j, alerts);
@@ -630,11 +903,14 @@ fn run(mut node: RosNode, cfg: Config) -> Result<(), Box<dyn std::error::Error>>
         let c = node.subscription::<Contacts>(contacts, qos::best_effort(4))?;
         merge(granular_ros::forward(c), tx.clone(), Input::Contacts);
     }
-    drop(tx);
     // Reliable, and transient-local for the last 100: a controller that
     // joins late (and asks for transient-local) still gets the alerts so far.
     let alerts_qos = qos::reliable(100).durability(ros2_client::qos::Durability::TransientLocal);
-    let alerts = node.publisher::<Alert>("alerts", alerts_qos)?;
+    let pubs = Pubs {
+        alerts: node.publisher::<Alert>("alerts", alerts_qos)?,
+        // Reliable like the alerts: one small message per snapshot.
+        stiffness: node.publisher::<StiffnessReport>("stiffness", qos::reliable(100))?,
+    };
     node.log.info(format!(
         "listening on {} (alerts on {}){}",
         node.resolve_topic("observables"),
@@ -643,10 +919,10 @@ fn run(mut node: RosNode, cfg: Config) -> Result<(), Box<dyn std::error::Error>>
             .as_ref()
             .map_or(String::new(), |d| format!("; writing to {}", d.display()))
     ));
-    let mut a = Analyzer::new(cfg, node.log.clone());
+    let mut a = Analyzer::new(cfg, node.log.clone(), tx);
     while !node.shutdown_requested() && !a.done() {
         match rx.recv_timeout(Duration::from_millis(100)) {
-            Ok(input) => a.handle(input, &alerts),
+            Ok(input) => a.handle(input, &pubs),
             Err(mpsc::RecvTimeoutError::Timeout) => {}
             Err(mpsc::RecvTimeoutError::Disconnected) => break,
         }
@@ -656,9 +932,13 @@ fn run(mut node: RosNode, cfg: Config) -> Result<(), Box<dyn std::error::Error>>
     let drain_until = Instant::now() + Duration::from_millis(500);
     while Instant::now() < drain_until {
         let Ok(input) = rx.try_recv() else { break };
-        a.handle(input, &alerts);
+        a.handle(input, &pubs);
     }
-    a.finish(&alerts);
+    a.close_worker();
+    while let Ok(input) = rx.try_recv() {
+        a.handle(input, &pubs);
+    }
+    a.finish(&pubs.alerts);
     // Give reliable alerts a moment to reach late readers.
     std::thread::sleep(Duration::from_millis(200));
     Ok(())

@@ -5,7 +5,7 @@
 use crate::record::{wall_index, Joined, RunInfo};
 use granular_analysis::precursor::{Failure, PrecursorCriteria, RunMonitor};
 use granular_dem2d::observables::TIMESERIES_COLUMNS;
-use granular_msgs::msg::{Contacts, Observables, ParticleStates, Walls};
+use granular_msgs::msg::{Contacts, Observables, ParticleStates, StiffnessReport, Walls};
 use serde_json::{json, Value as Json};
 use std::fs::File;
 use std::io::{self, BufWriter, Write};
@@ -77,10 +77,91 @@ pub fn csv_line(j: &Joined, n: Option<u32>) -> String {
     f.join(",")
 }
 
+/// stiffness.csv: one row per StiffnessReport (the message's fields, same
+/// names), keyed by `step` like timeseries.csv.
+pub const STIFFNESS_COLUMNS: [&str; 32] = [
+    "step",
+    "time",
+    "n_dof",
+    "rattlers",
+    "contacts_closed",
+    "contacts_sliding",
+    "contacts_wall",
+    "hyperstatic_number",
+    "vkv",
+    "scalar_stiffness",
+    "threshold_stiffness",
+    "threshold_residual",
+    "geometric_stiffness",
+    "total_stiffness",
+    "energy_force_imbalance",
+    "energy_load",
+    "energy_mechanical",
+    "energy_geometric",
+    "k_micro",
+    "k_macro",
+    "response_error",
+    "kinetic_energy",
+    "kernel_dimension",
+    "trivial_null_modes",
+    "null_modes",
+    "new_null_modes",
+    "new_null_mode_overlap",
+    "smallest_relative_singular_value",
+    "unstable",
+    "skipped_snapshots",
+    "representation",
+    "n",
+];
+
+pub fn stiffness_line(r: &StiffnessReport) -> String {
+    [
+        r.step.to_string(),
+        num(r.time),
+        r.n_dof.to_string(),
+        r.rattlers.to_string(),
+        r.contacts_closed.to_string(),
+        r.contacts_sliding.to_string(),
+        r.contacts_wall.to_string(),
+        r.hyperstatic_number.to_string(),
+        num(r.vkv),
+        num(r.scalar_stiffness),
+        num(r.threshold_stiffness),
+        num(r.threshold_residual),
+        num(r.geometric_stiffness),
+        num(r.total_stiffness),
+        num(r.energy_force_imbalance),
+        num(r.energy_load),
+        num(r.energy_mechanical),
+        num(r.energy_geometric),
+        num(r.k_micro),
+        num(r.k_macro),
+        num(r.response_error),
+        num(r.kinetic_energy),
+        r.kernel_dimension.to_string(),
+        r.trivial_null_modes.to_string(),
+        r.null_modes.to_string(),
+        r.new_null_modes.to_string(),
+        num(r.new_null_mode_overlap),
+        num(r.smallest_relative_singular_value),
+        u8::from(r.unstable).to_string(),
+        r.skipped_snapshots.to_string(),
+        if r.representation == StiffnessReport::DENSE {
+            "dense"
+        } else {
+            "sparse"
+        }
+        .to_string(),
+        r.n.to_string(),
+    ]
+    .join(",")
+}
+
 /// The open files of a run.
 pub struct Output {
     dir: PathBuf,
     csv: BufWriter<File>,
+    stiffness: BufWriter<File>,
     alerts: BufWriter<File>,
 }
 
@@ -97,10 +178,14 @@ impl Output {
             EXTRA_COLUMNS.join(",")
         )?;
         csv.flush()?;
+        let mut stiffness = BufWriter::new(File::create(dir.join("stiffness.csv"))?);
+        writeln!(stiffness, "{}", STIFFNESS_COLUMNS.join(","))?;
+        stiffness.flush()?;
         let alerts = BufWriter::new(File::create(dir.join("alerts.jsonl"))?);
         Ok(Self {
             dir: dir.to_path_buf(),
             csv,
+            stiffness,
             alerts,
         })
     }
@@ -113,6 +198,10 @@ impl Output {
         writeln!(self.csv, "{}", csv_line(j, n))
     }
 
+    pub fn stiffness_row(&mut self, r: &StiffnessReport) -> io::Result<()> {
+        writeln!(self.stiffness, "{}", stiffness_line(r))
+    }
+
     /// Appends one alert and flushes it (alerts are rare and wanted at once).
     pub fn alert(&mut self, a: &Json) -> io::Result<()> {
         writeln!(self.alerts, "{a}")?;
@@ -121,6 +210,7 @@ impl Output {
 
     pub fn flush(&mut self) -> io::Result<()> {
         self.csv.flush()?;
+        self.stiffness.flush()?;
         self.alerts.flush()
     }
 
@@ -205,6 +295,10 @@ pub struct SummaryInput<'a> {
     pub wall_time_s: f64,
     /// Time at which the simulator's own flag (Observables.failed) came up.
     pub simulator_failed_at: Option<f64>,
+    /// `stiffness::History::summary`: `trigger, beta_ekin, hyperstatic_t0,
+    /// hyperstatic_min, null_modes_at_trigger` go to the top level, the rest
+    /// under `stiffness`.
+    pub stiffness: Json,
     pub complete: bool,
 }
 
@@ -220,6 +314,19 @@ pub fn summary(s: &SummaryInput) -> Json {
         (Some(f), Some(i)) if i.n > 0 => Some(2.0 * f.contacts as f64 / i.n as f64),
         _ => None,
     };
+    let mut st = s.stiffness.clone();
+    let mut take = |key: &str| {
+        st.as_object_mut()
+            .and_then(|m| m.remove(key))
+            .unwrap_or(Json::Null)
+    };
+    let (trigger, beta, h0, hmin, null_modes) = (
+        take("trigger"),
+        take("beta_ekin"),
+        take("hyperstatic_t0"),
+        take("hyperstatic_min"),
+        take("null_modes_at_trigger"),
+    );
     json!({
         "n": info.map(|i| i.n),
         "seed": info.map(|i| i.seed),
@@ -237,6 +344,11 @@ pub fn summary(s: &SummaryInput) -> Json {
         "precursors": stats.map(|st| st.precursors),
         "steps": s.last_step,
         "wall_time_s": s.wall_time_s,
+        "trigger": trigger,
+        "beta_ekin": beta,
+        "hyperstatic_t0": h0,
+        "hyperstatic_min": hmin,
+        "null_modes_at_trigger": null_modes,
         // Extras.
         "failure": failure,
         "precursors_detected": stats.map(|st| st.precursors_detected),
@@ -247,8 +359,7 @@ pub fn summary(s: &SummaryInput) -> Json {
         "control_period": info.map(|i| i.control_period),
         "failure_criteria": s.failure_criteria,
         "precursor_criteria": s.criteria,
-        // Stiffness analysis (model.md 7) comes with the next issue.
-        "stiffness": null,
+        "stiffness": st,
         "complete": s.complete,
         "written_by": "analyzer",
     })
@@ -329,6 +440,7 @@ mod tests {
             last_step: None,
             wall_time_s: 1.0,
             simulator_failed_at: None,
+            stiffness: Json::Null,
             complete: false,
         });
         for key in [

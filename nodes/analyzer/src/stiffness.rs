@@ -1,0 +1,529 @@
+//! The stiffness analysis of the snapshots (model.md 7): messages to a
+//! `granular_analysis::ContactNetwork2`, a worker thread that analyses the
+//! newest snapshot (older ones waiting behind a slow analysis are dropped and
+//! counted), and the StiffnessReport message.
+
+use crate::record::{wall_index, RunInfo};
+use granular_analysis::{
+    analyze, classify_trigger, contact_status_changes, growth_rate, macro_stiffness, Accelerations, AnalysisConfig, Contact,
+    ContactNetwork2, ContactStatus, Grain, MacroObservation, NullModeChange, NullModeTracker,
+    Partner, Representation, StiffnessReport as Report, TriggerCriteria, TriggerKind, TriggerSample,
+    Wall,
+};
+use serde_json::{json, Value as Json};
+use granular_msgs::msg::{Contacts, ParticleStates, StiffnessReport, WallCommand, Walls};
+use std::collections::{BTreeMap, VecDeque};
+use std::sync::{mpsc, Arc, Condvar, Mutex};
+
+/// Canonical 2D walls (Contacts.j indexes this order): name, axis, inward sign.
+const WALLS_2D: [(&str, usize, f64); 4] = [
+    ("x_lo", 0, 1.0),
+    ("x_hi", 0, -1.0),
+    ("y_lo", 1, 1.0),
+    ("y_hi", 1, -1.0),
+];
+
+/// Contact and grain constants of the run (from the RunDescription).
+#[derive(Clone, Copy, Debug)]
+pub struct Material {
+    pub kn: f64,
+    pub kt: f64,
+    pub mu: f64,
+    pub density: f64,
+    pub m_wall: f64,
+}
+
+impl Material {
+    /// The simulator's parsed configuration has every default filled in; a
+    /// missing key means the analysis cannot be done (named in the error).
+    pub fn of(info: &RunInfo) -> Result<Self, String> {
+        let get = |k: &str| {
+            info.number(k)
+                .ok_or_else(|| format!("RunDescription config has no number '{k}'"))
+        };
+        Ok(Self {
+            kn: get("kn")?,
+            kt: get("kt")?,
+            mu: get("mu")?,
+            density: get("density")?,
+            m_wall: get("m_wall")?,
+        })
+    }
+}
+
+/// Commanded force rates per wall: `df_ext/dt` at time t is the `force_rate`
+/// of the latest WallCommand naming the wall with `valid_from <= t`
+/// (README: a command sets `force + force_rate (t - valid_from)`).
+#[derive(Default)]
+pub struct ForceRates {
+    by_wall: BTreeMap<String, VecDeque<(f64, f64)>>,
+}
+
+impl ForceRates {
+    const KEEP: usize = 256;
+
+    pub fn push(&mut self, c: &WallCommand) {
+        for (name, rate) in c.wall.iter().zip(&c.force_rate) {
+            let h = self.by_wall.entry(name.clone()).or_default();
+            h.push_back((c.valid_from, *rate));
+            if h.len() > Self::KEEP {
+                h.pop_front();
+            }
+        }
+    }
+
+    /// 0 for a wall never commanded (its force stays constant).
+    pub fn at(&self, wall: &str, t: f64) -> f64 {
+        self.by_wall.get(wall).map_or(0.0, |h| {
+            h.iter()
+                .rev()
+                .find(|(from, _)| *from <= t + 1e-9)
+                .or(h.front())
+                .map_or(0.0, |(_, r)| *r)
+        })
+    }
+}
+
+/// The network of one snapshot. Message conventions (Contacts.msg: normal
+/// from j to i, tangential force on i) turned into the library's (normal
+/// from i to the partner, `F_t` that i exerts along `t = (-n_y, n_x)`);
+/// accelerations from the contact forces and the walls' force imbalance
+/// (no drag or gravity acts for t >= 0, model.md 4), for [2.66].
+pub fn network(
+    s: &ParticleStates,
+    c: &Contacts,
+    w: &Walls,
+    rates: &ForceRates,
+    m: &Material,
+) -> Result<ContactNetwork2, String> {
+    if s.dim != 2 || c.dim != 2 {
+        return Err(format!("stiffness analysis is 2D only (dim = {})", s.dim));
+    }
+    let n = s.n as usize;
+    let len_ok = s.radius.len() == n
+        && s.position.len() == 2 * n
+        && s.velocity.len() == 2 * n
+        && s.angular_velocity.len() == n;
+    if !len_ok {
+        return Err("ParticleStates arrays do not match n".into());
+    }
+    let mut grains: Vec<Grain<granular_analysis::TwoD>> = (0..n)
+        .map(|g| {
+            let r = s.radius[g];
+            let mass = m.density * std::f64::consts::PI * r * r;
+            Grain {
+                position: [s.position[2 * g], s.position[2 * g + 1]],
+                velocity: [s.velocity[2 * g], s.velocity[2 * g + 1]],
+                angular_velocity: s.angular_velocity[g],
+                radius: r,
+                mass,
+                inertia: 0.5 * mass * r * r,
+            }
+        })
+        .collect();
+    let mut walls = Vec::with_capacity(4);
+    let mut wall_acc = Vec::with_capacity(4);
+    for (name, axis, sign) in WALLS_2D {
+        let k = wall_index(w, name).ok_or_else(|| format!("Walls has no wall '{name}'"))?;
+        let at = |v: &[f64]| v.get(k).copied().unwrap_or(f64::NAN);
+        walls.push(Wall {
+            axis,
+            inward_sign: sign,
+            position: at(&w.position),
+            velocity: sign * at(&w.velocity),
+            mass: m.m_wall,
+            external_force_rate: rates.at(name, s.time),
+        });
+        wall_acc.push((at(&w.applied_force) - at(&w.contact_force)) / m.m_wall);
+    }
+    let k = c.i.len();
+    let ok = c.j.len() == k
+        && c.is_wall.len() == k
+        && c.status.len() == k
+        && c.normal.len() == 2 * k
+        && c.normal_force.len() == k
+        && c.tangential_force.len() == 2 * k;
+    if !ok {
+        return Err("Contacts arrays of unequal length".into());
+    }
+    let mut force = vec![[0.0f64; 2]; n];
+    let mut torque = vec![0.0f64; n];
+    let mut contacts = Vec::with_capacity(k);
+    for q in 0..k {
+        let (i, j) = (c.i[q] as usize, c.j[q] as usize);
+        let nm = [c.normal[2 * q], c.normal[2 * q + 1]];
+        let ft = [c.tangential_force[2 * q], c.tangential_force[2 * q + 1]];
+        let f_n = c.normal_force[q];
+        if i >= n || (!c.is_wall[q] && j >= n) || (c.is_wall[q] && j >= 4) {
+            return Err(format!("contact {q}: index out of range"));
+        }
+        // Force on i, and the torque r x F about i's centre (contact point at
+        // x_i - r_i n_msg); j takes the opposite force at x_j + r_j n_msg.
+        let f = [f_n * nm[0] + ft[0], f_n * nm[1] + ft[1]];
+        let cross = nm[0] * ft[1] - nm[1] * ft[0];
+        force[i][0] += f[0];
+        force[i][1] += f[1];
+        torque[i] -= s.radius[i] * cross;
+        let normal = [-nm[0], -nm[1]];
+        let (partner, status, tangential_force) = if c.is_wall[q] {
+            (Partner::Wall(j), ContactStatus::Wall, 0.0)
+        } else {
+            force[j][0] -= f[0];
+            force[j][1] -= f[1];
+            torque[j] -= s.radius[j] * cross;
+            let status = if c.status[q] == Contacts::SLIDING {
+                ContactStatus::Sliding
+            } else {
+                ContactStatus::Closed
+            };
+            // F_t that i exerts on j along t = (-n_y, n_x) of the library normal.
+            let t = [-normal[1], normal[0]];
+            (Partner::Grain(j), status, -(ft[0] * t[0] + ft[1] * t[1]))
+        };
+        contacts.push(Contact {
+            i,
+            partner,
+            normal,
+            status,
+            normal_force: f_n,
+            tangential_force,
+            kn: m.kn,
+            kt: m.kt,
+            mu: if c.is_wall[q] { 0.0 } else { m.mu },
+        });
+    }
+    let acc = grains
+        .iter_mut()
+        .enumerate()
+        .map(|(g, gr)| {
+            (
+                [force[g][0] / gr.mass, force[g][1] / gr.mass],
+                torque[g] / gr.inertia,
+            )
+        })
+        .collect();
+    Ok(ContactNetwork2 {
+        time: s.time,
+        grains,
+        walls,
+        contacts,
+        accelerations: Some(Accelerations {
+            grains: acc,
+            walls: wall_acc,
+        }),
+    })
+}
+
+/// One snapshot handed to the worker.
+pub struct Job {
+    pub step: u64,
+    pub network: ContactNetwork2,
+    /// Grain kinetic energy of the snapshot (as Observables counts it).
+    pub kinetic_energy: f64,
+    /// sigma_D, eps_D at the snapshot and one control period before, for k_macro.
+    pub macro_now: MacroObservation,
+    pub macro_before: Option<MacroObservation>,
+}
+
+/// What the worker returns for one snapshot.
+pub struct Outcome {
+    pub step: u64,
+    pub kinetic_energy: f64,
+    pub result: Result<Analysed, String>,
+    /// Snapshots replaced by a newer one before the worker took them.
+    pub skipped: u32,
+}
+
+pub struct Analysed {
+    pub report: Report,
+    pub null_modes: Option<NullModeChange>,
+    pub status_changes: usize,
+    pub k_macro: Option<f64>,
+}
+
+/// A one-slot mailbox: `submit` replaces a job the worker has not taken yet
+/// (and counts it), so the worker always analyses the newest snapshot and a
+/// slow analysis never backs up the DDS callbacks.
+#[derive(Default)]
+struct Slot {
+    job: Option<Job>,
+    skipped: u32,
+    closed: bool,
+}
+
+pub struct Worker {
+    slot: Arc<(Mutex<Slot>, Condvar)>,
+    handle: Option<std::thread::JoinHandle<()>>,
+    pub skipped_total: u64,
+}
+
+impl Worker {
+    /// Starts the thread; outcomes go to `out` wrapped by `wrap`.
+    pub fn start<T: Send + 'static>(
+        config: AnalysisConfig,
+        out: mpsc::Sender<T>,
+        wrap: fn(Outcome) -> T,
+    ) -> Self {
+        let slot: Arc<(Mutex<Slot>, Condvar)> = Arc::default();
+        let shared = slot.clone();
+        let handle = std::thread::spawn(move || {
+            let mut tracker = NullModeTracker::new();
+            let mut previous: Option<ContactNetwork2> = None;
+            loop {
+                let (job, skipped) = {
+                    let (m, cv) = &*shared;
+                    let mut s = m.lock().expect("slot lock");
+                    while s.job.is_none() && !s.closed {
+                        s = cv.wait(s).expect("slot lock");
+                    }
+                    match s.job.take() {
+                        Some(j) => (j, std::mem::take(&mut s.skipped)),
+                        None => return,
+                    }
+                };
+                let result = analyse(&job, &config, &mut tracker, previous.as_ref());
+                let outcome = Outcome {
+                    step: job.step,
+                    kinetic_energy: job.kinetic_energy,
+                    result,
+                    skipped,
+                };
+                previous = Some(job.network);
+                if out.send(wrap(outcome)).is_err() {
+                    return;
+                }
+            }
+        });
+        Self {
+            slot,
+            handle: Some(handle),
+            skipped_total: 0,
+        }
+    }
+
+    pub fn submit(&mut self, job: Job) {
+        let (m, cv) = &*self.slot;
+        let mut s = m.lock().expect("slot lock");
+        if s.job.replace(job).is_some() {
+            s.skipped += 1;
+            self.skipped_total += 1;
+        }
+        cv.notify_one();
+    }
+
+    /// Lets the worker finish the job it holds (a pending one is analysed
+    /// too) and stops it.
+    pub fn close(&mut self) {
+        {
+            let (m, cv) = &*self.slot;
+            m.lock().expect("slot lock").closed = true;
+            cv.notify_one();
+        }
+        if let Some(h) = self.handle.take() {
+            let _ = h.join();
+        }
+    }
+}
+
+fn analyse(
+    job: &Job,
+    config: &AnalysisConfig,
+    tracker: &mut NullModeTracker,
+    previous: Option<&ContactNetwork2>,
+) -> Result<Analysed, String> {
+    let report = analyze(&job.network, config).map_err(|e| e.to_string())?;
+    let null_modes = report.kernel.as_ref().map(|k| {
+        let motion = full_velocities(&job.network);
+        let load = full_load(&job.network);
+        tracker.observe(k, &motion, &load)
+    });
+    Ok(Analysed {
+        status_changes: previous.map_or(0, |p| contact_status_changes(p, &job.network)),
+        k_macro: job
+            .macro_before
+            .as_ref()
+            .and_then(|b| macro_stiffness(b, &job.macro_now)),
+        null_modes,
+        report,
+    })
+}
+
+/// The snapshot's velocities in the full layout (v_x, v_y, r w per grain, then walls).
+fn full_velocities(net: &ContactNetwork2) -> Vec<f64> {
+    net.grains
+        .iter()
+        .flat_map(|g| [g.velocity[0], g.velocity[1], g.radius * g.angular_velocity])
+        .chain(net.walls.iter().map(|w| w.velocity))
+        .collect()
+}
+
+/// `df_ext/dt` in the full layout (only walls are loaded).
+fn full_load(net: &ContactNetwork2) -> Vec<f64> {
+    let mut load = vec![0.0; 3 * net.grains.len()];
+    load.extend(net.walls.iter().map(|w| w.external_force_rate));
+    load
+}
+
+/// The unstable state of the alert: `v.k.v < 0` or total stiffness `< 0`
+/// (model.md 7; the geometric term only lowers the total).
+pub fn unstable(r: &Report) -> bool {
+    r.vkv < 0.0 || r.total_stiffness < 0.0
+}
+
+/// The message of one analysed snapshot.
+pub fn message(
+    step: u64,
+    kinetic_energy: f64,
+    skipped: u32,
+    a: &Analysed,
+) -> StiffnessReport {
+    let r = &a.report;
+    let nan = |x: Option<f64>| x.unwrap_or(f64::NAN);
+    let kernel = r.kernel.as_ref();
+    let new_modes = a.null_modes.as_ref().map_or(0, |c| c.new_modes.len());
+    StiffnessReport {
+        stamp: granular_msgs::builtin_interfaces::Time::now(),
+        step,
+        time: r.time,
+        n: r.grains as u32,
+        rattlers: r.rattlers.len() as u32,
+        n_dof: r.dofs as u32,
+        contacts_closed: r.contacts.closed as u32,
+        contacts_sliding: r.contacts.sliding as u32,
+        contacts_wall: r.contacts.wall as u32,
+        representation: match r.representation {
+            Representation::Dense => StiffnessReport::DENSE,
+            Representation::Sparse => StiffnessReport::SPARSE,
+        },
+        hyperstatic_number: r.hyperstatic_number,
+        vkv: r.vkv,
+        scalar_stiffness: nan(r.scalar_stiffness),
+        threshold_stiffness: nan(r.threshold.stiffness),
+        threshold_residual: nan(r.threshold.residual),
+        geometric_stiffness: r.geometric_stiffness,
+        total_stiffness: r.total_stiffness,
+        energy_force_imbalance: nan(r.energy_balance.force_imbalance),
+        energy_load: r.energy_balance.load,
+        energy_mechanical: r.energy_balance.mechanical,
+        energy_geometric: r.energy_balance.geometric,
+        k_micro: nan(r.k_micro),
+        k_macro: nan(a.k_macro),
+        response_error: nan(r.response_error),
+        kinetic_energy,
+        kernel_dimension: kernel.map_or(0, |k| k.dimension as u32),
+        trivial_null_modes: kernel.map_or(0, |k| k.trivial_dimension as u32),
+        null_modes: kernel.map_or(0, |k| k.null_modes.len() as u32),
+        new_null_modes: new_modes as u32,
+        new_null_mode_overlap: nan(a.null_modes.as_ref().and_then(NullModeChange::max_overlap)),
+        smallest_relative_singular_value: kernel
+            .map_or(f64::NAN, |k| k.smallest_relative_singular_value),
+        unstable: unstable(r),
+        skipped_snapshots: skipped,
+    }
+}
+
+/// What the summary needs of one analysed snapshot.
+struct Record {
+    sample: TriggerSample,
+    /// Non-trivial null modes (dense `k` only).
+    null_modes: Option<usize>,
+    hyperstatic: i64,
+}
+
+/// The analysed snapshots and the E_kin series of the run, for the trigger
+/// classification and the summary keys.
+#[derive(Default)]
+pub struct History {
+    records: Vec<Record>,
+    /// (time, grain E_kin) of every Observables at t >= 0, for beta.
+    kinetic: Vec<(f64, f64)>,
+}
+
+impl History {
+    /// The prepared state (t = 0, every contact still marked sliding since
+    /// mu = 0 during preparation, model.md 4) is left out: the summary
+    /// describes the frictional loading.
+    pub fn push(&mut self, a: &Analysed, kinetic_energy: f64) {
+        if a.report.time <= 0.0 {
+            return;
+        }
+        self.records.push(Record {
+            sample: TriggerSample::new(
+                &a.report,
+                kinetic_energy,
+                a.status_changes,
+                a.null_modes.as_ref(),
+            ),
+            null_modes: a.report.kernel.as_ref().map(|k| k.null_modes.len()),
+            hyperstatic: a.report.hyperstatic_number,
+        });
+    }
+
+    pub fn push_kinetic(&mut self, time: f64, kinetic_energy: f64) {
+        self.kinetic.push((time, kinetic_energy));
+    }
+
+    pub fn reports(&self) -> usize {
+        self.records.len()
+    }
+
+    /// The summary keys: `trigger` (classified from the reports of the last
+    /// `window` before t_fail on, see `classify_trigger`), `beta_ekin` (fit
+    /// on the Observables' E_kin, finer than the snapshots), `hyperstatic_t0`
+    /// (first report of the loading, t > 0), `hyperstatic_min` (up to t_fail), and
+    /// `null_modes_at_trigger`; null where not applicable.
+    pub fn summary(&self, t_fail: Option<f64>, window: f64, criteria: &TriggerCriteria) -> Json {
+        let until = t_fail.unwrap_or(f64::INFINITY);
+        let hyperstatic_min = self
+            .records
+            .iter()
+            .filter(|r| r.sample.time <= until)
+            .map(|r| r.hyperstatic)
+            .min();
+        let classified = t_fail.and_then(|tf| {
+            let from = self
+                .records
+                .iter()
+                .position(|r| r.sample.time >= tf - window)?;
+            let samples: Vec<TriggerSample> =
+                self.records[from..].iter().map(|r| r.sample).collect();
+            classify_trigger(&samples, criteria).map(|c| (from, c))
+        });
+        let beta = classified.as_ref().and_then(|(_, c)| {
+            let samples: Vec<TriggerSample> = self
+                .kinetic
+                .iter()
+                .map(|&(time, kinetic_energy)| TriggerSample {
+                    time,
+                    kinetic_energy,
+                    status_changes: 0,
+                    threshold_stiffness: None,
+                    total_stiffness: 0.0,
+                    new_null_mode_overlap: None,
+                })
+                .collect();
+            let at = samples.iter().position(|s| s.time >= c.trigger_time)?;
+            growth_rate(&samples, at, criteria)
+        });
+        let name = |k: TriggerKind| match k {
+            TriggerKind::Instability => "instability",
+            TriggerKind::NullMode => "null_mode",
+            TriggerKind::Ambushed => "ambushed",
+        };
+        json!({
+            "trigger": classified.as_ref().map(|(_, c)| name(c.kind)),
+            "beta_ekin": beta,
+            "hyperstatic_t0": self.records.first().map(|r| r.hyperstatic),
+            "hyperstatic_min": hyperstatic_min,
+            "null_modes_at_trigger": classified
+                .as_ref()
+                .and_then(|(from, c)| self.records[from + c.trigger_index].null_modes),
+            "trigger_detail": classified.as_ref().map(|(from, c)| json!({
+                "trigger_time": c.trigger_time,
+                "destabilizing_time": self.records[from + c.destabilizing_index].sample.time,
+                "destabilization": c.destabilization,
+                "beta_from_snapshots": c.growth_rate,
+            })),
+        })
+    }
+}
