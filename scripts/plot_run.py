@@ -10,6 +10,14 @@ DIR/final_packing.json (positions, radii, contacts with status). Writes:
   sliding.png          M_s / M against f/f0, precursor alerts marked
   final_packing.png    the last packing, sliding contacts in red
 
+and, if DIR/stiffness.csv (the analyzer's StiffnessReports) has rows:
+
+  stiffness.png        v.k.v/v.v and v_th.k.v_th/v_th.v_th (symlog) against
+                       t - t_fail from 10 T before failure on, log E_kin on a
+                       second axis, the classified trigger marked
+  delta.png            the mean error Delta = |df_ext/dt - k v|/|df_ext/dt|
+                       [3.13] against f/f0 (running median over 11 reports)
+
 Usage: scripts/plot_run.py DIR
 """
 import csv
@@ -104,6 +112,9 @@ def main(out):
     mark_load_axis(ax, [ratio[k] for k in pre_rows])
     save(fig, ax, r"$f / f_0$", r"$M_s / M$", out / "sliding.png")
 
+    if (out / "stiffness.csv").exists() and sum(1 for _ in open(out / "stiffness.csv")) > 1:
+        plot_stiffness(out, read_columns(out / "stiffness.csv"), ts, summary, title, nearest, f)
+
     packing = out / "final_packing.json"
     if packing.exists():
         p = json.loads(packing.read_text())
@@ -132,6 +143,64 @@ def main(out):
         fig.tight_layout()
         fig.savefig(out / "final_packing.png", dpi=120)
         plt.close(fig)
+
+
+def plot_stiffness(out, st, ts, summary, title, nearest, f):
+    t_fail = summary.get("t_fail")
+    ts_t = ts["time"]
+    ekin = [a + b for a, b in zip(ts["kinetic_translational"], ts["kinetic_rotational"])]
+    # The prepared state (t = 0, mu = 0 during preparation) is not a loading state.
+    keep = [k for k, tk in enumerate(st["time"]) if tk > 0]
+    if not keep:
+        return
+    ref = t_fail if t_fail is not None else st["time"][keep[-1]]
+    lo = ref - 10.0
+    win = [k for k in keep if st["time"][k] >= lo]
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    x = [st["time"][k] - ref for k in win]
+    ax.plot(x, [st["scalar_stiffness"][k] for k in win], "b.-", lw=0.8, ms=3,
+            label=r"$v\cdot k\cdot v / v\cdot v$")
+    ax.plot(x, [st["threshold_stiffness"][k] for k in win], "g.-", lw=0.8, ms=3,
+            label=r"$v_{th}\cdot k\cdot v_{th} / v_{th}\cdot v_{th}$")
+    ax.axhline(0, color="0.5", lw=0.5)
+    ax.set_yscale("symlog", linthresh=1.0)
+    ax.set_xlabel(r"$t - t_{fail}$" if t_fail is not None else r"$t - t_{last}$")
+    ax.set_ylabel("stiffness [p]")
+    trig = summary.get("stiffness", {}) or {}
+    detail = trig.get("trigger_detail") or {}
+    if detail.get("trigger_time") is not None:
+        ax.axvline(detail["trigger_time"] - ref, color="r", ls=":", lw=1,
+                   label=f"trigger: {summary.get('trigger')}")
+    ax2 = ax.twinx()
+    rows = [k for k, tk in enumerate(ts_t) if tk >= lo]
+    ax2.semilogy([ts_t[k] - ref for k in rows], [max(ekin[k], 1e-300) for k in rows], "k-",
+                 lw=0.6, alpha=0.6, label=r"$E_{kin}$")
+    ax2.set_ylabel(r"$E_{kin}$ of the grains (log)")
+    h1, l1 = ax.get_legend_handles_labels()
+    h2, l2 = ax2.get_legend_handles_labels()
+    ax.legend(h1 + h2, l1 + l2, fontsize=8, loc="lower left")
+    ax.set_title(title)
+    fig.tight_layout()
+    fig.savefig(out / "stiffness.png", dpi=120)
+    plt.close(fig)
+
+    delta = [st["response_error"][k] for k in keep]
+    load = [f[nearest(st["time"][k])] for k in keep]
+    half = 5
+    med = [sorted(delta[max(0, i - half):i + half + 1])[len(delta[max(0, i - half):i + half + 1]) // 2]
+           for i in range(len(delta))]
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.semilogy(load, delta, ".", ms=2, color="0.6", label=r"$\Delta$ per report")
+    ax.semilogy(load, med, "b-", lw=1, label="running median (11)")
+    if summary.get("f_fail_over_f0"):
+        ax.axvline(summary["f_fail_over_f0"], color="k", ls="--", lw=0.8, label=r"$f_{fail}$")
+    ax.legend(fontsize=8)
+    ax.set_xlabel(r"$f / f_0$")
+    ax.set_ylabel(r"$\Delta = |\dot f_{ext} - k v| / |\dot f_{ext}|$")
+    ax.set_title(f"{title}, kn = {summary.get('kn')}")
+    fig.tight_layout()
+    fig.savefig(out / "delta.png", dpi=120)
+    plt.close(fig)
 
 
 if __name__ == "__main__":

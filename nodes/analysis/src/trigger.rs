@@ -111,7 +111,9 @@ pub struct TriggerClassification {
     /// Sample of the status change that starts the rise of `E_kin`.
     pub trigger_index: usize,
     pub trigger_time: f64,
-    /// Sample whose state is unstable (the trigger itself unless ambushed).
+    /// First sample whose state is unstable: in the contact network the
+    /// trigger left (up to the next status change), or, if ambushed, in the
+    /// one a later change left.
     pub destabilizing_index: usize,
     pub destabilization: Destabilization,
     /// `beta` of `E_kin ~ exp(beta t)`, see [`growth_rate`].
@@ -125,11 +127,15 @@ pub struct TriggerClassification {
 /// before it at which `E_kin` is quiescent (see
 /// [`TriggerCriteria::quiet_factor`]). The trigger is the first status
 /// change in `q..=m` (or, if there is none, the last one before `q`): the
-/// change that starts the rise. If its state is destabilized (see
-/// [`TriggerSample::destabilization`]) the trigger is an instability or a
-/// null mode; if it is stable and a later change before `m` is
-/// destabilized, the trigger was ambushed. `None` if no change is found or
-/// every change before `m` leaves a stable state.
+/// change that starts the rise. A change leaves a contact network that lasts
+/// until the next change; its state is the first destabilized sample (see
+/// [`TriggerSample::destabilization`]) of that stretch, up to `m`: the
+/// motion takes a few snapshots to leave the old direction, so `v.k.v` may
+/// turn negative only after the change. If the trigger's state is
+/// destabilized it is an instability or a null mode; if it is stable and a
+/// later change before `m` leaves a destabilized state, the trigger was
+/// ambushed. `None` if no change is found or every change before `m` leaves
+/// a stable state.
 pub fn classify_trigger(
     samples: &[TriggerSample],
     criteria: &TriggerCriteria,
@@ -149,19 +155,29 @@ pub fn classify_trigger(
     let trigger = (onset..=peak)
         .find(changed)
         .or_else(|| (0..onset).rev().find(changed))?;
-    let state = |i: usize| samples[i].destabilization(criteria.null_mode_overlap);
+    // First destabilized sample of the network left by the change at `i`.
+    let state = |i: usize| {
+        let end = (i + 1..=peak).find(changed).unwrap_or(peak + 1).max(i + 1);
+        (i..end).find_map(|k| {
+            samples[k]
+                .destabilization(criteria.null_mode_overlap)
+                .map(|d| (k, d))
+        })
+    };
     let (kind, destabilizing_index, destabilization) = match state(trigger) {
-        Some(d) => (
+        Some((k, d)) => (
             match d {
                 Destabilization::NegativeStiffness => TriggerKind::Instability,
                 Destabilization::NullMode => TriggerKind::NullMode,
             },
-            trigger,
+            k,
             d,
         ),
         None => {
-            let later = (trigger + 1..=peak).find(|&i| changed(&i) && state(i).is_some())?;
-            (TriggerKind::Ambushed, later, state(later)?)
+            let (k, d) = (trigger + 1..=peak)
+                .filter(changed)
+                .find_map(|i| state(i))?;
+            (TriggerKind::Ambushed, k, d)
         }
     };
     Some(TriggerClassification {

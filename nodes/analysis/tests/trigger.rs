@@ -84,6 +84,20 @@ fn stable_change_then_unstable_one_is_ambushed() {
 }
 
 #[test]
+fn stiffness_turning_negative_after_the_change_is_an_instability() {
+    // The change at 5.0 leaves a network whose total stiffness with the
+    // actual motion turns negative two samples later, before any other change.
+    let mut s = series(&[(2.0, None, 50.0), (5.0, None, 50.0)], 5.0, 3.0, None);
+    for x in s.iter_mut().filter(|x| x.time > 5.07) {
+        x.total_stiffness = -1.0;
+    }
+    let c = classify_trigger(&s, &TriggerCriteria::default()).unwrap();
+    assert_eq!(c.kind, TriggerKind::Instability);
+    assert!((c.trigger_time - 5.0).abs() < 1e-9);
+    assert!((s[c.destabilizing_index].time - 5.1).abs() < 1e-9);
+}
+
+#[test]
 fn misaligned_null_mode_triggers_nothing() {
     let s = series(&[(5.0, Some(0.1), 50.0)], 5.0, 2.0, None);
     assert_eq!(classify_trigger(&s, &TriggerCriteria::default()), None);

@@ -23,12 +23,12 @@ use granular_msgs::msg::{
 use granular_ros::{qos, Declarations, Logger, Params, RosNode, Startup};
 use output::{Output, SummaryInput};
 use record::{Joined, Joiner, LoadingRate, RunInfo};
-use stiffness::{ForceRates, History, Material, Outcome, Worker};
 use serde_json::json;
 use std::collections::VecDeque;
 use std::path::PathBuf;
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
+use stiffness::{ForceRates, History, Material, Outcome, Worker};
 
 const ABOUT: &str = "analyzer: failure and precursor alerts from the simulator's observables \
 (model.md 6, 8); progress on stderr; run files in output_dir.";
@@ -440,7 +440,8 @@ impl Analyzer {
             }
         }
         let sample = record::sample(&j);
-        self.history.push_kinetic(sample.time, sample.kinetic_energy);
+        self.history
+            .push_kinetic(sample.time, sample.kinetic_energy);
         let events = self.monitor.as_mut().expect("started").observe(&sample);
         for e in events {
             match e {
@@ -645,8 +646,7 @@ impl Analyzer {
 
     fn stiffness_off(&mut self, why: String) {
         if self.stiffness_off.as_ref() != Some(&why) {
-            self.log
-                .warn(format!("stiffness analysis skipped: {why}"));
+            self.log.warn(format!("stiffness analysis skipped: {why}"));
             self.stiffness_off = Some(why);
         }
     }
@@ -688,11 +688,19 @@ impl Analyzer {
                 value: msg.total_stiffness,
                 message: format!("{text}; value = total stiffness v.k.v - v.(dc/dt).F [p^2/rho]"),
             };
-            self.publish(&pubs.alerts, alert, json!({"stiffness": &a.report.threshold.stiffness}));
+            self.publish(
+                &pubs.alerts,
+                alert,
+                json!({"stiffness": &a.report.threshold.stiffness}),
+            );
         }
         self.was_unstable = unstable;
         if msg.new_null_modes > 0 && !first {
-            let overlap = self.cfg.stiffness.as_ref().map_or(1.0, |c| c.trigger.null_mode_overlap);
+            let overlap = self
+                .cfg
+                .stiffness
+                .as_ref()
+                .map_or(1.0, |c| c.trigger.null_mode_overlap);
             let aligned = msg.new_null_mode_overlap >= overlap;
             let text = format!(
                 "{} new non-trivial null mode(s) at t = {:.3} ({} in all): largest overlap with motion or load {:.3} ({})",
@@ -710,12 +718,15 @@ impl Analyzer {
                 kind: Alert::KIND_NULL_MODE.into(),
                 severity: if aligned { Alert::WARN } else { Alert::INFO },
                 value: msg.new_null_mode_overlap,
-                message: format!("{text}; value = largest overlap |v.v0|/(|v||v0|) [dimensionless]"),
+                message: format!(
+                    "{text}; value = largest overlap |v.v0|/(|v||v0|) [dimensionless]"
+                ),
             };
             self.publish(&pubs.alerts, alert, json!({"null_modes": a.null_modes}));
         }
         if let Err(e) = pubs.stiffness.publish(msg) {
-            self.log.error(format!("publishing a stiffness report: {e:?}"));
+            self.log
+                .error(format!("publishing a stiffness report: {e:?}"));
         }
     }
 

@@ -5,13 +5,13 @@
 
 use crate::record::{wall_index, RunInfo};
 use granular_analysis::{
-    analyze, classify_trigger, contact_status_changes, growth_rate, macro_stiffness, Accelerations, AnalysisConfig, Contact,
-    ContactNetwork2, ContactStatus, Grain, MacroObservation, NullModeChange, NullModeTracker,
-    Partner, Representation, StiffnessReport as Report, TriggerCriteria, TriggerKind, TriggerSample,
-    Wall,
+    analyze, classify_trigger, contact_status_changes, growth_rate, macro_stiffness, Accelerations,
+    AnalysisConfig, Contact, ContactNetwork2, ContactStatus, Grain, MacroObservation,
+    NullModeChange, NullModeTracker, Partner, Representation, StiffnessReport as Report,
+    TriggerCriteria, TriggerKind, TriggerSample, Wall,
 };
-use serde_json::{json, Value as Json};
 use granular_msgs::msg::{Contacts, ParticleStates, StiffnessReport, WallCommand, Walls};
+use serde_json::{json, Value as Json};
 use std::collections::{BTreeMap, VecDeque};
 use std::sync::{mpsc, Arc, Condvar, Mutex};
 
@@ -371,12 +371,7 @@ pub fn unstable(r: &Report) -> bool {
 }
 
 /// The message of one analysed snapshot.
-pub fn message(
-    step: u64,
-    kinetic_energy: f64,
-    skipped: u32,
-    a: &Analysed,
-) -> StiffnessReport {
+pub fn message(step: u64, kinetic_energy: f64, skipped: u32, a: &Analysed) -> StiffnessReport {
     let r = &a.report;
     let nan = |x: Option<f64>| x.unwrap_or(f64::NAN);
     let kernel = r.kernel.as_ref();
@@ -525,5 +520,163 @@ impl History {
                 "beta_from_snapshots": c.growth_rate,
             })),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn material() -> Material {
+        Material {
+            kn: 1600.0,
+            kt: 1600.0,
+            mu: 0.25,
+            density: 1.0,
+            m_wall: 0.01,
+        }
+    }
+
+    fn walls() -> Walls {
+        Walls {
+            step: 5,
+            name: ["x_lo", "x_hi", "y_lo", "y_hi"].map(String::from).to_vec(),
+            position: vec![0.3, 0.7, 0.4, 0.6],
+            velocity: vec![0.0, 0.0, 0.01, -0.02],
+            applied_force: vec![0.8, 0.8, 1.0, 1.0],
+            contact_force: vec![0.8, 0.7, 1.0, 1.0],
+            ..Default::default()
+        }
+    }
+
+    /// Two touching disks and one wall contact, with the message signs.
+    fn snapshot() -> (ParticleStates, Contacts) {
+        let s = ParticleStates {
+            step: 5,
+            time: 1.0,
+            dim: 2,
+            n: 2,
+            radius: vec![0.1, 0.1],
+            position: vec![0.4, 0.5, 0.6, 0.5],
+            velocity: vec![0.0; 4],
+            angular_velocity: vec![0.0; 2],
+            kinetic_energy: vec![0.0; 2],
+            ..Default::default()
+        };
+        let c = Contacts {
+            step: 5,
+            time: 1.0,
+            dim: 2,
+            i: vec![0, 1],
+            j: vec![1, Contacts::WALL_X_HI],
+            is_wall: vec![false, true],
+            status: vec![Contacts::CLOSED, Contacts::SLIDING],
+            // From j = 1 to i = 0: -x; the x_hi wall's inward normal: -x.
+            normal: vec![-1.0, 0.0, -1.0, 0.0],
+            normal_force: vec![0.5, 0.3],
+            // On grain 0, along +y.
+            tangential_force: vec![0.0, 0.1, 0.0, 0.0],
+            ..Default::default()
+        };
+        (s, c)
+    }
+
+    #[test]
+    fn messages_become_the_library_network() {
+        let (s, c) = snapshot();
+        let mut rates = ForceRates::default();
+        rates.push(&WallCommand {
+            valid_from: 0.5,
+            wall: vec!["y_lo".into(), "y_hi".into()],
+            force: vec![1.0, 1.0],
+            force_rate: vec![1e-3, 1e-3],
+            ..Default::default()
+        });
+        let net = network(&s, &c, &walls(), &rates, &material()).unwrap();
+        net.validate().unwrap();
+        let (pp, pw) = (&net.contacts[0], &net.contacts[1]);
+        assert_eq!(pp.normal, [1.0, 0.0], "from i = 0 towards its partner");
+        assert_eq!(pp.status, ContactStatus::Closed);
+        // Grain 1 feels -0.1 e_y; t = (0, 1): F_t = -0.1.
+        assert_eq!(pp.tangential_force, -0.1);
+        assert_eq!(pw.partner, Partner::Wall(1));
+        assert_eq!(pw.normal, [1.0, 0.0], "outward, towards the x_hi wall");
+        assert_eq!(pw.status, ContactStatus::Wall);
+        // Inward velocities: y_lo +0.01 (inward +y), y_hi -0.02 along +y = +0.02 inward.
+        assert_eq!(net.walls[2].velocity, 0.01);
+        assert_eq!(net.walls[3].velocity, 0.02);
+        assert_eq!(
+            net.walls
+                .iter()
+                .map(|w| w.external_force_rate)
+                .collect::<Vec<_>>(),
+            [0.0, 0.0, 1e-3, 1e-3]
+        );
+        let acc = net.accelerations.as_ref().unwrap();
+        let m = std::f64::consts::PI * 0.01;
+        let i = 0.5 * m * 0.01;
+        // Grain 0: -0.5 e_x + 0.1 e_y at x_0 + r e_x: torque r * 0.1.
+        assert!((acc.grains[0].0[0] + 0.5 / m).abs() < 1e-9);
+        assert!((acc.grains[0].0[1] - 0.1 / m).abs() < 1e-9);
+        assert!((acc.grains[0].1 - 0.01 / i).abs() < 1e-9);
+        // Grain 1: +0.5 e_x - 0.1 e_y from grain 0 (same torque), -0.3 e_x from the wall.
+        assert!((acc.grains[1].0[0] - 0.2 / m).abs() < 1e-9);
+        assert!((acc.grains[1].1 - 0.01 / i).abs() < 1e-9);
+        // x_hi: applied 0.8 inward, grains push 0.7 outward.
+        assert!((acc.walls[1] - 0.1 / 0.01).abs() < 1e-9);
+    }
+
+    #[test]
+    fn force_rate_is_that_of_the_latest_command_in_force() {
+        let mut r = ForceRates::default();
+        for (from, rate) in [(0.0, 1.0), (1.0, 2.0), (2.0, 3.0)] {
+            r.push(&WallCommand {
+                valid_from: from,
+                wall: vec!["y_hi".into()],
+                force: vec![1.0],
+                force_rate: vec![rate],
+                ..Default::default()
+            });
+        }
+        assert_eq!(r.at("y_hi", 1.5), 2.0);
+        assert_eq!(r.at("y_hi", 2.0), 3.0);
+        assert_eq!(r.at("x_lo", 1.5), 0.0, "never commanded: constant force");
+    }
+
+    #[test]
+    fn the_worker_analyses_the_newest_snapshot_and_counts_the_others() {
+        let (s, c) = snapshot();
+        let net = network(&s, &c, &walls(), &ForceRates::default(), &material()).unwrap();
+        let (tx, rx) = mpsc::channel();
+        let mut w = Worker::start(AnalysisConfig::default(), tx, |o: Outcome| o);
+        let job = |step| Job {
+            step,
+            network: net.clone(),
+            kinetic_energy: 0.0,
+            macro_now: MacroObservation {
+                time: 0.0,
+                deviatoric_stress: 0.0,
+                deviatoric_strain: 0.0,
+            },
+            macro_before: None,
+        };
+        for step in 1..=200 {
+            w.submit(job(step));
+        }
+        w.close();
+        let outcomes: Vec<Outcome> = rx.try_iter().collect();
+        assert_eq!(
+            outcomes.last().map(|o| o.step),
+            Some(200),
+            "newest analysed"
+        );
+        let skipped: u64 = outcomes.iter().map(|o| o.skipped as u64).sum();
+        assert_eq!(skipped, w.skipped_total);
+        assert_eq!(
+            outcomes.len() as u64 + skipped,
+            200,
+            "each one analysed or counted"
+        );
+        assert!(outcomes.iter().all(|o| o.result.is_ok()));
     }
 }
