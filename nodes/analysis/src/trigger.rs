@@ -174,9 +174,7 @@ pub fn classify_trigger(
             d,
         ),
         None => {
-            let (k, d) = (trigger + 1..=peak)
-                .filter(changed)
-                .find_map(|i| state(i))?;
+            let (k, d) = (trigger + 1..=peak).filter(changed).find_map(state)?;
             (TriggerKind::Ambushed, k, d)
         }
     };
