@@ -63,8 +63,8 @@ def test_stiffness_reports_over_dds(ros, domain_id, tmp_path):
             except subprocess.TimeoutExpired:
                 proc.kill()
                 proc.wait(timeout=5)
-    text = "".join(output)
-    sys.stderr.write(text[-2000:])
+        text = "".join(output)
+        sys.stderr.write(text[-2000:])
     assert proc.returncode == 0, text[-3000:]
 
     summary = json.loads((out / "summary.json").read_text())

@@ -226,6 +226,7 @@ fn print_schema() {
         schema_of::<Observables>(),
         schema_of::<Alert>(),
         schema_of::<RunDescription>(),
+        schema_of::<StiffnessReport>(),
         schema_of::<Clock>(),
         schema_of::<DiagnosticArray>(),
         schema_of::<DiagnosticStatus>(),
