@@ -12,7 +12,7 @@ by the analyzer, e.g. `scripts/run.sh config/biaxial_16.yaml -p simulator.kn:=16
             the loading (f/f_fail in (0, 0.5], (0.5, 0.9], (0.9, 0.99],
             (0.99, 1] up to t_fail, and after t_fail)
 
-The prepared state (t = 0) is left out.
+The first report (the prepared state) is left out.
 
 Usage: scripts/delta_curve.py OUT RUN_DIR [RUN_DIR ...]
 """
@@ -42,7 +42,8 @@ def load(run):
 
     f_fail = summary["f_fail_over_f0"]
     t_fail = summary["t_fail"]
-    rows = [(t, load_at(t) / f_fail, d) for t, d in st if t > 0 and math.isfinite(d)]
+    # The first report is the prepared state (mu = 0 during preparation).
+    rows = [(t, load_at(t) / f_fail, d) for t, d in st[1:] if math.isfinite(d)]
     return summary, t_fail, rows
 
 

@@ -149,8 +149,8 @@ def plot_stiffness(out, st, ts, summary, title, nearest, f):
     t_fail = summary.get("t_fail")
     ts_t = ts["time"]
     ekin = [a + b for a, b in zip(ts["kinetic_translational"], ts["kinetic_rotational"])]
-    # The prepared state (t = 0, mu = 0 during preparation) is not a loading state.
-    keep = [k for k, tk in enumerate(st["time"]) if tk > 0]
+    # The first report is the prepared state (mu = 0 during preparation), not loading.
+    keep = list(range(1, len(st["time"])))
     if not keep:
         return
     ref = t_fail if t_fail is not None else st["time"][keep[-1]]

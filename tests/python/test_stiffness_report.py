@@ -73,7 +73,10 @@ def test_stiffness_reports_over_dds(ros, domain_id, tmp_path):
     assert len(reports) > 50, f"only {len(reports)} StiffnessReports"
     assert set(reports) <= set(rows), "every published report is in stiffness.csv"
 
-    loading = [m for _, m in sorted(reports.items()) if m.time > 0]
+    # The first snapshot analysed is the prepared state (mu = 0 during
+    # preparation: every contact still marked sliding); the rest is loading.
+    prepared = min(rows)
+    loading = [m for step, m in sorted(reports.items()) if step != prepared]
     assert loading, "no report of the loading"
     for m in reports.values():
         assert m.n == 16

@@ -584,12 +584,14 @@ impl Analyzer {
         ) {
             m.precursor.add_snapshot(l);
         }
-        if self.cfg.stiffness.is_some()
-            && s.time >= 0.0
-            && self.analysed_step.is_none_or(|a| s.step > a)
-        {
-            self.to_analyse = Some((s.clone(), c.clone()));
-            self.dispatch_analysis();
+        let max_grains = self.cfg.stiffness.as_ref().map(|c| c.max_grains);
+        if let Some(max) = max_grains.filter(|_| s.time >= 0.0) {
+            if s.n > max {
+                self.stiffness_off(format!("N = {} > stiffness.max_grains = {max}", s.n));
+            } else if self.analysed_step.is_none_or(|a| s.step > a) {
+                self.to_analyse = Some((s.clone(), c.clone()));
+                self.dispatch_analysis();
+            }
         }
         self.final_snapshot = Some((s, c));
     }
@@ -615,12 +617,6 @@ impl Analyzer {
             Some(Err(e)) => return self.stiffness_off(e),
             None => return self.stiffness_off("no RunDescription yet".into()),
         };
-        if s.n > cfg.max_grains {
-            return self.stiffness_off(format!(
-                "N = {} > stiffness.max_grains = {}",
-                s.n, cfg.max_grains
-            ));
-        }
         let w = &self.recent_walls[k];
         let network = match stiffness::network(&s, &c, w, &self.force_rates, &material) {
             Ok(n) => n,

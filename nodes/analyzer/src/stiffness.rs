@@ -432,14 +432,15 @@ pub struct History {
     records: Vec<Record>,
     /// (time, grain E_kin) of every Observables at t >= 0, for beta.
     kinetic: Vec<(f64, f64)>,
+    prepared_seen: bool,
 }
 
 impl History {
-    /// The prepared state (t = 0, every contact still marked sliding since
-    /// mu = 0 during preparation, model.md 4) is left out: the summary
-    /// describes the frictional loading.
+    /// The first report, the prepared state (at t = 0 or a step later, every
+    /// contact still marked sliding since mu = 0 during preparation, model.md
+    /// 4), is left out: the summary describes the frictional loading.
     pub fn push(&mut self, a: &Analysed, kinetic_energy: f64) {
-        if a.report.time <= 0.0 {
+        if !std::mem::replace(&mut self.prepared_seen, true) {
             return;
         }
         self.records.push(Record {
@@ -465,7 +466,7 @@ impl History {
     /// The summary keys: `trigger` (classified from the reports of the last
     /// `window` before t_fail on, see `classify_trigger`), `beta_ekin` (fit
     /// on the Observables' E_kin, finer than the snapshots), `hyperstatic_t0`
-    /// (first report of the loading, t > 0), `hyperstatic_min` (up to t_fail), and
+    /// (first report after the prepared state), `hyperstatic_min` (up to t_fail), and
     /// `null_modes_at_trigger`; null where not applicable.
     pub fn summary(&self, t_fail: Option<f64>, window: f64, criteria: &TriggerCriteria) -> Json {
         let until = t_fail.unwrap_or(f64::INFINITY);
