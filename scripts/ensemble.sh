@@ -46,7 +46,7 @@ cd "$ROOT"
 
 # Build and set up once, not in every run at the same time.
 bash scripts/setup_ros.sh
-cargo build --release -p granular-simulator -p granular-loader -p granular-analyzer
+cargo build --release --workspace --bins
 
 started=$SECONDS
 echo "[ensemble] $NAME seeds $A..$B, $JOBS at a time -> $OUT" >&2
