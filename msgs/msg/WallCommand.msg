@@ -6,8 +6,10 @@
 # named wall at simulation time t >= valid_from is
 #     force + force_rate * (t - valid_from)
 # until a later command for that wall takes over. A command whose valid_from
-# has already passed when it arrives is applied from the current simulation
-# time on with the same formula (history is not rewritten).
+# lies more than the simulator's max_command_age behind its simulation time
+# (in lockstep by default: before the state it waits for) is rejected; within
+# that age (free mode) it applies from the current simulation time on with
+# the same formula (history is not rewritten).
 
 # Publication time (ROS time of the publisher: wall clock, or /clock under sim time).
 builtin_interfaces/Time stamp

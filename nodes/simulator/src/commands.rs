@@ -1,45 +1,139 @@
-//! Wall force commands: validation of a WallCommand message and the schedule
-//! of accepted commands by the time they become valid.
+//! Wall force commands: validation of a WallCommand message, the reasons a
+//! command is rejected (counted per reason for /diagnostics), and the
+//! schedule of accepted commands by the time they become valid.
 
 use granular_dem2d::{ForceCommand, WallId};
 use granular_msgs::msg::WallCommand;
 
-/// Checks a command: finite numbers, known and distinct walls, arrays of one
-/// length, 0 <= force <= `max_force`. Returns the per-wall engine commands.
-pub fn validate(c: &WallCommand, max_force: f64) -> Result<Vec<(WallId, ForceCommand)>, String> {
+/// Why a command was rejected. Each kind is counted apart in /diagnostics.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Reason {
+    /// A force, rate or valid_from that is NaN or infinite.
+    NotFinite,
+    /// A negative force (walls push, they never pull).
+    Negative,
+    /// A force above `max_wall_force`.
+    AboveLimit,
+    /// A wall name the box does not have.
+    UnknownWall,
+    /// valid_from before the earliest time a command may take effect.
+    Past,
+    /// Arrays of unequal length, no wall, or a wall named twice.
+    Malformed,
+}
+
+impl Reason {
+    pub const ALL: [Reason; 6] = [
+        Reason::NotFinite,
+        Reason::Negative,
+        Reason::AboveLimit,
+        Reason::UnknownWall,
+        Reason::Past,
+        Reason::Malformed,
+    ];
+
+    /// The key in logs and in /diagnostics (`rejected.<key>`).
+    pub fn key(self) -> &'static str {
+        match self {
+            Reason::NotFinite => "not_finite",
+            Reason::Negative => "negative",
+            Reason::AboveLimit => "above_limit",
+            Reason::UnknownWall => "unknown_wall",
+            Reason::Past => "in_the_past",
+            Reason::Malformed => "malformed",
+        }
+    }
+}
+
+/// A rejected command: the kind and a sentence naming the offending field.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Rejection {
+    pub reason: Reason,
+    pub detail: String,
+}
+
+impl std::fmt::Display for Rejection {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}: {}", self.reason.key(), self.detail)
+    }
+}
+
+/// What a command must satisfy besides being well formed.
+#[derive(Clone, Copy, Debug)]
+pub struct Limits {
+    /// Largest accepted force (`max_wall_force`).
+    pub max_force: f64,
+    /// Earliest accepted valid_from (rounding tolerance included): the state
+    /// being waited for in lockstep, `t - max_command_age` in free mode.
+    pub not_before: f64,
+}
+
+fn reject(reason: Reason, detail: String) -> Rejection {
+    Rejection { reason, detail }
+}
+
+/// Checks a command: arrays of one length naming known, distinct walls;
+/// finite numbers; 0 <= force <= `max_force`; valid_from not before
+/// `not_before`. Returns the per-wall engine commands.
+pub fn validate(
+    c: &WallCommand,
+    limits: &Limits,
+) -> Result<Vec<(WallId, ForceCommand)>, Rejection> {
+    use Reason::*;
     if c.wall.len() != c.force.len() || c.wall.len() != c.force_rate.len() {
-        return Err(format!(
-            "array lengths differ: wall {}, force {}, force_rate {}",
-            c.wall.len(),
-            c.force.len(),
-            c.force_rate.len()
+        return Err(reject(
+            Malformed,
+            format!(
+                "array lengths differ: wall {}, force {}, force_rate {}",
+                c.wall.len(),
+                c.force.len(),
+                c.force_rate.len()
+            ),
         ));
     }
     if c.wall.is_empty() {
-        return Err("names no wall".into());
+        return Err(reject(Malformed, "names no wall".into()));
     }
     if !c.valid_from.is_finite() {
-        return Err(format!("valid_from = {} is not finite", c.valid_from));
+        return Err(reject(
+            NotFinite,
+            format!("valid_from = {} is not finite", c.valid_from),
+        ));
+    }
+    if c.valid_from < limits.not_before {
+        return Err(reject(
+            Past,
+            format!(
+                "valid_from = {} is before the earliest accepted time {}",
+                c.valid_from, limits.not_before
+            ),
+        ));
     }
     let mut out: Vec<(WallId, ForceCommand)> = Vec::with_capacity(c.wall.len());
     for k in 0..c.wall.len() {
         let name = &c.wall[k];
-        let wall = WallId::from_name(name).ok_or_else(|| format!("unknown wall {name:?}"))?;
+        let wall = WallId::from_name(name)
+            .ok_or_else(|| reject(UnknownWall, format!("unknown wall {name:?}")))?;
         if out.iter().any(|(w, _)| *w == wall) {
-            return Err(format!("wall {name:?} named twice"));
+            return Err(reject(Malformed, format!("wall {name:?} named twice")));
         }
         let (force, rate) = (c.force[k], c.force_rate[k]);
         if !force.is_finite() || !rate.is_finite() {
-            return Err(format!(
-                "{name}: force {force} / force_rate {rate} not finite"
+            return Err(reject(
+                NotFinite,
+                format!("{name}: force {force} / force_rate {rate} not finite"),
             ));
         }
         if force < 0.0 {
-            return Err(format!("{name}: negative force {force}"));
+            return Err(reject(Negative, format!("{name}: negative force {force}")));
         }
-        if force > max_force {
-            return Err(format!(
-                "{name}: force {force} beyond max_wall_force {max_force}"
+        if force > limits.max_force {
+            return Err(reject(
+                AboveLimit,
+                format!(
+                    "{name}: force {force} beyond max_wall_force {}",
+                    limits.max_force
+                ),
             ));
         }
         out.push((
@@ -52,6 +146,33 @@ pub fn validate(c: &WallCommand, max_force: f64) -> Result<Vec<(WallId, ForceCom
         ));
     }
     Ok(out)
+}
+
+/// Commands received, accepted and rejected per reason (for /diagnostics).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Tally {
+    pub received: u64,
+    pub accepted: u64,
+    pub rejected: [u64; Reason::ALL.len()],
+    /// The last rejection, as logged.
+    pub last_rejection: Option<String>,
+}
+
+impl Tally {
+    pub fn count(&mut self, result: &Result<Vec<(WallId, ForceCommand)>, Rejection>, logged: &str) {
+        self.received += 1;
+        match result {
+            Ok(_) => self.accepted += 1,
+            Err(r) => {
+                self.rejected[r.reason as usize] += 1;
+                self.last_rejection = Some(logged.to_string());
+            }
+        }
+    }
+
+    pub fn rejected_total(&self) -> u64 {
+        self.rejected.iter().sum()
+    }
 }
 
 /// Accepted commands not yet in force, in order of `valid_from` (stable for ties).
@@ -102,9 +223,14 @@ mod tests {
         }
     }
 
+    const LIMITS: Limits = Limits {
+        max_force: 10.0,
+        not_before: 0.5,
+    };
+
     #[test]
     fn rejects_bad_commands() {
-        let ok = validate(&cmd(&["y_lo", "y_hi"], &[1.0, 1.0], &[0.1, 0.1]), 10.0).unwrap();
+        let ok = validate(&cmd(&["y_lo", "y_hi"], &[1.0, 1.0], &[0.1, 0.1]), &LIMITS).unwrap();
         assert_eq!(
             ok[1],
             (
@@ -116,18 +242,71 @@ mod tests {
                 }
             )
         );
-        let bad = |c: WallCommand| validate(&c, 10.0).unwrap_err();
-        assert!(bad(cmd(&["y_lo"], &[f64::NAN], &[0.0])).contains("not finite"));
-        assert!(bad(cmd(&["y_lo"], &[1.0], &[f64::INFINITY])).contains("not finite"));
-        assert!(bad(cmd(&["y_lo"], &[-1.0], &[0.0])).contains("negative"));
-        assert!(bad(cmd(&["z_lo"], &[1.0], &[0.0])).contains("unknown wall"));
-        assert!(bad(cmd(&["y_lo"], &[1.0, 2.0], &[0.0])).contains("lengths"));
-        assert!(bad(cmd(&["y_lo", "y_lo"], &[1.0, 2.0], &[0.0, 0.0])).contains("twice"));
-        assert!(bad(cmd(&["y_lo"], &[11.0], &[0.0])).contains("max_wall_force"));
-        assert!(bad(cmd(&[], &[], &[])).contains("no wall"));
+        let bad = |c: WallCommand| {
+            let r = validate(&c, &LIMITS).unwrap_err();
+            (r.reason, r.detail)
+        };
+        let is = |(reason, detail): (Reason, String), want: Reason, text: &str| {
+            assert_eq!(reason, want, "{detail}");
+            assert!(detail.contains(text), "{detail}");
+        };
+        use Reason::*;
+        is(
+            bad(cmd(&["y_lo"], &[f64::NAN], &[0.0])),
+            NotFinite,
+            "not finite",
+        );
+        is(
+            bad(cmd(&["y_lo"], &[1.0], &[f64::INFINITY])),
+            NotFinite,
+            "not finite",
+        );
+        is(bad(cmd(&["y_lo"], &[-1.0], &[0.0])), Negative, "negative");
+        is(
+            bad(cmd(&["z_lo"], &[1.0], &[0.0])),
+            UnknownWall,
+            "unknown wall",
+        );
+        is(
+            bad(cmd(&["y_lo"], &[1.0, 2.0], &[0.0])),
+            Malformed,
+            "lengths",
+        );
+        is(
+            bad(cmd(&["y_lo", "y_lo"], &[1.0, 2.0], &[0.0, 0.0])),
+            Malformed,
+            "twice",
+        );
+        is(
+            bad(cmd(&["y_lo"], &[11.0], &[0.0])),
+            AboveLimit,
+            "max_wall_force",
+        );
+        is(bad(cmd(&[], &[], &[])), Malformed, "no wall");
         let mut c = cmd(&["y_lo"], &[1.0], &[0.0]);
         c.valid_from = f64::NAN;
-        assert!(bad(c).contains("valid_from"));
+        is(bad(c.clone()), NotFinite, "valid_from");
+        c.valid_from = 0.25;
+        is(bad(c.clone()), Past, "earliest");
+        c.valid_from = 0.5;
+        assert!(
+            validate(&c, &LIMITS).is_ok(),
+            "valid_from == not_before is in time"
+        );
+    }
+
+    #[test]
+    fn tally_counts_per_reason() {
+        let mut t = Tally::default();
+        t.count(&validate(&cmd(&["y_lo"], &[1.0], &[0.0]), &LIMITS), "");
+        t.count(&validate(&cmd(&["y_lo"], &[-1.0], &[0.0]), &LIMITS), "neg");
+        t.count(&validate(&cmd(&["y_lo"], &[-2.0], &[0.0]), &LIMITS), "neg2");
+        assert_eq!((t.received, t.accepted, t.rejected_total()), (3, 1, 2));
+        assert_eq!(t.rejected[Reason::Negative as usize], 2);
+        assert_eq!(t.last_rejection.as_deref(), Some("neg2"));
+        for (i, r) in Reason::ALL.iter().enumerate() {
+            assert_eq!(*r as usize, i, "ALL is in discriminant order");
+        }
     }
 
     #[test]

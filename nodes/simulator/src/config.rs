@@ -133,6 +133,8 @@ pub struct Config {
     pub resume: Option<SimulationState<granular_dem2d::LinearSpringDashpot>>,
     /// Where to save the state, and at which sim time (None: end of preparation).
     pub save_state: Option<(PathBuf, Option<f64>)>,
+    pub max_command_age: Option<f64>,
+    pub diagnostics_period_s: f64,
 }
 
 fn is_engine_key(k: &str) -> bool {
@@ -234,6 +236,21 @@ pub fn declarations() -> Declarations {
         .at_least(0.0);
     d.string("resume_file", "", "resume from a state written by save_state instead of preparing (its grains, walls, commands, law and clock); empty: prepare");
     d.string("packing_file", "", "start loading from this prepared packing (`dem prepare --out`, JSON) instead of preparing: its n, kn, kt, damping, density, m_wall, dt and f0 replace the parameters'; mu and the rest still apply; empty: prepare");
+    d.optional_float(
+        "max_command_age",
+        "T",
+        "how far a command's valid_from may lie behind the simulation time; older ones are rejected \
+         as in the past; null: 0 in lockstep (a command answers the state being waited for), \
+         no limit in free mode (a late command applies from now on)",
+    )
+    .at_least(0.0);
+    d.float(
+        "diagnostics_period_s",
+        1.0,
+        "s",
+        "wall-clock period of /diagnostics (also published at once on each rejected command)",
+    )
+    .greater_than(0.0);
     d
 }
 
@@ -297,6 +314,8 @@ impl Config {
             packing,
             resume,
             save_state,
+            max_command_age: p.opt_f64("max_command_age"),
+            diagnostics_period_s: p.f64("diagnostics_period_s"),
         })
     }
 }

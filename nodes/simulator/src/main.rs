@@ -11,9 +11,11 @@
 mod commands;
 mod config;
 mod convert;
+mod diagnostics;
 
-use commands::Schedule;
+use commands::{Limits, Reason, Schedule};
 use config::{Config, SyncMode};
+use diagnostics::Diagnostics;
 use granular_dem2d::failure::FailureDetector;
 use granular_dem2d::math::DIM;
 use granular_dem2d::observables::Observables;
@@ -125,6 +127,7 @@ struct Node {
     pubs: Publishers,
     commands: Receiver<WallCommand>,
     schedule: Schedule,
+    diagnostics: Diagnostics,
     stats: Stats,
 }
 
@@ -147,12 +150,21 @@ impl Node {
         let sub =
             ros.subscription::<WallCommand>(topic(topics::WALL_COMMAND), qos::reliable(100))?;
         let commands = granular_ros::forward(sub);
+        // /diagnostics is absolute by ROS convention (one aggregator per
+        // domain); the status name and hardware_id tell the nodes apart.
+        let diagnostics = Diagnostics::start(
+            ros.publisher(topics::DIAGNOSTICS, qos::reliable(10))?,
+            ros.name.base_name().to_string(),
+            ros.name.fully_qualified_name(),
+            Duration::from_secs_f64(cfg.diagnostics_period_s),
+        )?;
         Ok(Node {
             ros,
             cfg,
             pubs,
             commands,
             schedule: Schedule::default(),
+            diagnostics,
             stats: Stats::default(),
         })
     }
@@ -367,6 +379,7 @@ impl Node {
             if s.waits > 0 { s.wait_total.as_secs_f64() * 1e3 / s.waits as f64 } else { 0.0 },
             s.wait_max.as_secs_f64() * 1e3
         ));
+        self.diagnostics.finish();
         // Give reliable writers a moment to deliver the last samples.
         std::thread::sleep(Duration::from_millis(300));
         Ok(code)
@@ -424,11 +437,39 @@ impl Node {
         self.pubs.contacts.publish(convert::contacts(sim)).ok();
     }
 
-    /// Validates and schedules a command; logs a rejection. Returns whether
-    /// it answers the state at `t` (valid_from >= t, or unusable).
+    /// Validates and schedules a command; logs and counts a rejection (the
+    /// last valid command stays in force). Returns whether it answers the
+    /// state at `t` in lockstep: an accepted command valid from t on, or one
+    /// rejected for its content (the controller has spoken); not one
+    /// rejected as in the past, which answers an earlier state.
     fn accept(&mut self, c: WallCommand, t: f64, eps: f64) -> bool {
-        let answers = !(c.valid_from.is_finite() && c.valid_from < t - eps);
-        match commands::validate(&c, self.cfg.max_wall_force) {
+        let max_age = match (self.cfg.max_command_age, self.cfg.sync_mode) {
+            (Some(age), _) => age,
+            (None, SyncMode::Lockstep) => 0.0,
+            (None, SyncMode::Free) => f64::INFINITY,
+        };
+        let limits = Limits {
+            max_force: self.cfg.max_wall_force,
+            not_before: t - max_age - eps,
+        };
+        let result = commands::validate(&c, &limits);
+        let answers = match &result {
+            Ok(_) => c.valid_from >= t - eps,
+            Err(r) => r.reason != Reason::Past,
+        };
+        let logged = match &result {
+            Ok(_) => String::new(),
+            Err(r) => format!(
+                "rejected wall command #{} (valid_from {}) at t = {t}: {r}; the last valid command stays in force",
+                c.sequence, c.valid_from
+            ),
+        };
+        self.diagnostics
+            .tally
+            .lock()
+            .expect("tally lock")
+            .count(&result, &logged);
+        match result {
             Ok(v) => {
                 if !answers {
                     self.ros.log.debug(format!(
@@ -438,10 +479,10 @@ impl Node {
                 }
                 self.schedule.push(v);
             }
-            Err(reason) => self.ros.log.warn(format!(
-                "rejected wall command #{} (valid_from {}): {reason}; the last valid command stays in force",
-                c.sequence, c.valid_from
-            )),
+            Err(_) => {
+                self.ros.log.warn(&logged);
+                self.diagnostics.changed();
+            }
         }
         answers
     }
