@@ -320,50 +320,12 @@ impl Declarations {
         for file in files {
             let path = file.as_ref();
             let source = path.display().to_string();
-            let err = |key: &str, reason: String| ParamError {
+            let text = std::fs::read_to_string(path).map_err(|e| ParamError {
                 source: source.clone(),
-                key: key.into(),
-                reason,
-            };
-            let text =
-                std::fs::read_to_string(path).map_err(|e| err("", format!("cannot read: {e}")))?;
-            let doc: serde_yaml::Value =
-                serde_yaml::from_str(&text).map_err(|e| err("", format!("not valid YAML: {e}")))?;
-            let sections = match doc {
-                serde_yaml::Value::Mapping(m) => m,
-                serde_yaml::Value::Null => Default::default(),
-                _ => {
-                    return Err(err(
-                        "",
-                        "top level must map node names to `ros__parameters`".into(),
-                    ))
-                }
-            };
-            for (key, section) in sections {
-                let key = key.as_str().ok_or_else(|| {
-                    err("", format!("node key {} is not a string", yaml_text(&key)))
-                })?;
-                if !section_applies(key, node, fq_name) {
-                    continue;
-                }
-                let body = section
-                    .as_mapping()
-                    .and_then(|m| m.get("ros__parameters"))
-                    .ok_or_else(|| err("", format!("section `{key}` has no `ros__parameters`")))?;
-                if let Some(m) = section.as_mapping() {
-                    if let Some(other) = m.keys().find(|k| k.as_str() != Some("ros__parameters")) {
-                        return Err(err(
-                            "",
-                            format!("section `{key}`: unexpected key {}", yaml_text(other)),
-                        ));
-                    }
-                }
-                let mut flat = Vec::new();
-                flatten("", body, &mut flat).map_err(|(k, r)| err(&k, r))?;
-                for (name, y) in flat {
-                    self.set(&mut values, &name, &y, &source)?;
-                }
-            }
+                key: String::new(),
+                reason: format!("cannot read: {e}"),
+            })?;
+            self.apply_file_text(&mut values, &source, &text, node, fq_name)?;
         }
         for (name, text) in overrides {
             let source = "command line (-p)".to_string();
@@ -375,6 +337,75 @@ impl Declarations {
             self.set(&mut values, name, &y, &source)?;
         }
         Ok(Params { values })
+    }
+
+    /// Applies the text of one params file (`source` names it in errors).
+    fn apply_file_text(
+        &self,
+        values: &mut BTreeMap<String, (Value, String)>,
+        source: &str,
+        text: &str,
+        node: &str,
+        fq_name: &str,
+    ) -> Result<(), ParamError> {
+        let err = |key: &str, reason: String| ParamError {
+            source: source.to_string(),
+            key: key.into(),
+            reason,
+        };
+        let doc: serde_yaml::Value = serde_yaml::from_str(text)
+            .map_err(|e| err("", format!("not valid YAML{}: {e}", near_key(text, &e))))?;
+        let sections = match doc {
+            serde_yaml::Value::Mapping(m) => m,
+            serde_yaml::Value::Null => Default::default(),
+            _ => {
+                return Err(err(
+                    "",
+                    "top level must map node names to `ros__parameters`".into(),
+                ))
+            }
+        };
+        for (key, section) in sections {
+            let key = key
+                .as_str()
+                .ok_or_else(|| err("", format!("node key {} is not a string", yaml_text(&key))))?;
+            if !section_applies(key, node, fq_name) {
+                continue;
+            }
+            let body = section
+                .as_mapping()
+                .and_then(|m| m.get("ros__parameters"))
+                .ok_or_else(|| err("", format!("section `{key}` has no `ros__parameters`")))?;
+            if let Some(m) = section.as_mapping() {
+                if let Some(other) = m.keys().find(|k| k.as_str() != Some("ros__parameters")) {
+                    return Err(err(
+                        "",
+                        format!("section `{key}`: unexpected key {}", yaml_text(other)),
+                    ));
+                }
+            }
+            if !(body.is_mapping() || body.is_null()) {
+                return Err(err(
+                    "",
+                    format!(
+                        "section `{key}`: `ros__parameters` must be a map of parameters, not {}",
+                        yaml_text(body)
+                    ),
+                ));
+            }
+            let mut flat = Vec::new();
+            flatten("", body, &mut flat).map_err(|(k, r)| {
+                if k.is_empty() {
+                    err("", format!("section `{key}`: {r}"))
+                } else {
+                    err(&k, r)
+                }
+            })?;
+            for (name, y) in flat {
+                self.set(values, &name, &y, source)?;
+            }
+        }
+        Ok(())
     }
 
     fn set(
@@ -415,6 +446,26 @@ impl Declarations {
         values.insert(name.to_string(), (v, source.to_string()));
         Ok(())
     }
+}
+
+/// For a YAML syntax error: the key on the line it points at, or the nearest
+/// key above it, as " near key `NAME` (line L)"; "" without a location.
+fn near_key(text: &str, e: &serde_yaml::Error) -> String {
+    let Some(loc) = e.location() else {
+        return String::new();
+    };
+    let lines: Vec<&str> = text.lines().collect();
+    let last = loc.line().clamp(1, lines.len().max(1)) - 1;
+    (0..=last.min(lines.len().saturating_sub(1)))
+        .rev()
+        .find_map(|i| {
+            let l = lines.get(i)?.trim_start().trim_start_matches("- ");
+            let (k, _) = l.split_once(':')?;
+            let k = k.trim().trim_matches(|c| c == '"' || c == '\'');
+            (!k.is_empty() && !k.starts_with('#') && !k.contains(' '))
+                .then(|| format!(" near key `{k}` (line {})", i + 1))
+        })
+        .unwrap_or_default()
 }
 
 /// Levenshtein distance, for "did you mean" hints.
@@ -721,5 +772,198 @@ mod tests {
         assert!(section_applies("/*/sim", "sim", "/a/sim"));
         assert!(section_applies("/**/sim", "sim", "/sim"));
         assert!(!section_applies("loader", "sim", "/sim"));
+    }
+
+    #[test]
+    fn syntax_errors_name_the_key_and_bad_sections_their_name() {
+        let mut values = BTreeMap::new();
+        let e = decl()
+            .apply_file_text(
+                &mut values,
+                "f.yaml",
+                "simulator:\n  ros__parameters:\n    n: 16\n    kn: [1, 2\n",
+                "simulator",
+                "/simulator",
+            )
+            .unwrap_err();
+        assert!(e.reason.contains("not valid YAML near key `kn`"), "{e}");
+        let e = decl()
+            .apply_file_text(
+                &mut values,
+                "f.yaml",
+                "simulator:\n  ros__parameters: 5\n",
+                "simulator",
+                "/simulator",
+            )
+            .unwrap_err();
+        assert!(
+            e.reason.contains("section `simulator`") && e.reason.contains("map of parameters"),
+            "{e}"
+        );
+    }
+
+    mod fuzz {
+        use super::*;
+        use proptest::prelude::*;
+
+        /// YAML-ish fragments: keys (declared, misspelt, nested), values of every
+        /// type and edge, and syntax that breaks documents.
+        const TOKENS: &[&str] = &[
+            "simulator:",
+            "/**:",
+            "loader:",
+            "ros__parameters:",
+            "kn:",
+            "n:",
+            "t_end:",
+            "preparation:",
+            "t_start:",
+            "sync_mode:",
+            "snapshot_topics:",
+            "use_sim_time:",
+            "kn_:",
+            "\n",
+            "\n  ",
+            "\n    ",
+            "\n      ",
+            " ",
+            "\t",
+            "-",
+            "- ",
+            "[",
+            "]",
+            "{",
+            "}",
+            ",",
+            ":",
+            "'",
+            "\"",
+            "#",
+            "&a",
+            "*a",
+            "!!str",
+            "---",
+            "...",
+            "0",
+            "-1",
+            "16",
+            "1.5",
+            "-2.0",
+            "1e400",
+            "-1e400",
+            ".nan",
+            ".inf",
+            "~",
+            "null",
+            "true",
+            "lockstep",
+            "fast",
+            "9223372036854775808",
+            "-9223372036854775809",
+            "[a, b]",
+            "{}",
+            "é",
+            "\u{0}",
+        ];
+
+        fn soup() -> impl Strategy<Value = String> {
+            prop::collection::vec(prop::sample::select(TOKENS), 0..40).prop_map(|v| v.concat())
+        }
+
+        /// A well-formed file for this node with random keys and values.
+        fn section() -> impl Strategy<Value = String> {
+            let key = prop::sample::select(
+                &[
+                    "kn",
+                    "n",
+                    "t_end",
+                    "sync_mode",
+                    "snapshot_topics",
+                    "use_sim_time",
+                    "bogus",
+                    "preparation.t_start",
+                ][..],
+            );
+            let value = prop::sample::select(
+                &[
+                    "0",
+                    "-1",
+                    "16",
+                    "1.5",
+                    "-2.0",
+                    "1e400",
+                    ".nan",
+                    ".inf",
+                    "~",
+                    "true",
+                    "lockstep",
+                    "free",
+                    "fast",
+                    "[a, b]",
+                    "[1, [2]]",
+                    "{x: 1}",
+                    "''",
+                    "9223372036854775808",
+                ][..],
+            );
+            prop::collection::vec((key, value), 0..6).prop_map(|kv| {
+                let mut s = String::from("simulator:\n  ros__parameters:\n");
+                for (k, v) in kv {
+                    match k.split_once('.') {
+                        Some((g, leaf)) => s += &format!("    {g}:\n      {leaf}: {v}\n"),
+                        None => s += &format!("    {k}: {v}\n"),
+                    }
+                }
+                s
+            })
+        }
+
+        fn check(text: &str) {
+            let d = decl();
+            let mut values = BTreeMap::new();
+            match d.apply_file_text(&mut values, "fuzz.yaml", text, "simulator", "/simulator") {
+                Ok(()) => {
+                    // Everything set is declared, typed and in range.
+                    for (k, (v, _)) in &values {
+                        let spec = d.get(k).expect("only declared keys are set");
+                        let x = match v {
+                            Value::Float(x) => *x,
+                            Value::Int(i) => *i as f64,
+                            _ => continue,
+                        };
+                        if let Some((m, inc)) = spec.min {
+                            assert!(if inc { x >= m } else { x > m }, "{k} = {x}");
+                        }
+                        if let Some((m, inc)) = spec.max {
+                            assert!(if inc { x <= m } else { x < m }, "{k} = {x}");
+                        }
+                    }
+                }
+                Err(e) => {
+                    assert_eq!(e.source, "fuzz.yaml");
+                    assert!(!e.reason.is_empty());
+                    assert!(e.to_string().contains("fuzz.yaml"));
+                }
+            }
+        }
+
+        proptest! {
+            #![proptest_config(ProptestConfig::with_cases(256))]
+
+            #[test]
+            fn any_text_gives_a_result_not_a_panic(text in soup()) {
+                check(&text);
+            }
+
+            #[test]
+            fn any_bytes_give_a_result_not_a_panic(bytes in prop::collection::vec(any::<u8>(), 0..200)) {
+                check(&String::from_utf8_lossy(&bytes));
+            }
+
+            #[test]
+            fn random_sections_give_a_result_not_a_panic(text in section()) {
+                check(&text);
+            }
+        }
     }
 }

@@ -332,4 +332,99 @@ mod tests {
         );
         assert_eq!(s.next_time(), Some(2.0));
     }
+
+    mod fuzz {
+        use super::*;
+        use proptest::prelude::*;
+
+        fn number() -> impl Strategy<Value = f64> {
+            prop_oneof![
+                any::<f64>(),
+                -2.0..12.0f64,
+                prop::sample::select(
+                    &[
+                        f64::NAN,
+                        f64::INFINITY,
+                        f64::NEG_INFINITY,
+                        -0.0,
+                        0.0,
+                        10.0,
+                        0.5,
+                        f64::MAX,
+                        f64::MIN_POSITIVE,
+                    ][..]
+                ),
+            ]
+        }
+
+        fn command() -> impl Strategy<Value = WallCommand> {
+            let name = prop_oneof![
+                prop::sample::select(&["x_lo", "x_hi", "y_lo", "y_hi", "z_lo", "", "Y_LO"][..])
+                    .prop_map(String::from),
+                any::<String>(),
+            ];
+            (
+                number(),
+                prop::collection::vec(name, 0..5),
+                prop::collection::vec(number(), 0..5),
+                prop::collection::vec(number(), 0..5),
+                any::<u64>(),
+            )
+                .prop_map(|(valid_from, wall, force, force_rate, sequence)| {
+                    WallCommand {
+                        valid_from,
+                        wall,
+                        force,
+                        force_rate,
+                        sequence,
+                        ..Default::default()
+                    }
+                })
+        }
+
+        proptest! {
+            #![proptest_config(ProptestConfig::with_cases(256))]
+
+            /// No panic; an accepted command satisfies every rule, a rejected
+            /// one breaks the rule its reason names.
+            #[test]
+            fn validation_never_panics_and_keeps_its_rules(c in command()) {
+                let mut tally = Tally::default();
+                let result = validate(&c, &LIMITS);
+                tally.count(&result, "x");
+                prop_assert_eq!(tally.received, 1);
+                match result {
+                    Ok(v) => {
+                        prop_assert_eq!(v.len(), c.wall.len());
+                        prop_assert!(c.valid_from >= LIMITS.not_before);
+                        for (k, (wall, fc)) in v.iter().enumerate() {
+                            prop_assert_eq!(wall.name(), c.wall[k].as_str());
+                            prop_assert!(fc.force.is_finite() && fc.rate.is_finite());
+                            prop_assert!((0.0..=LIMITS.max_force).contains(&fc.force));
+                            prop_assert!(v[..k].iter().all(|(w, _)| w != wall));
+                        }
+                        let mut s = Schedule::default();
+                        s.push(v);
+                        prop_assert_eq!(s.take_due(c.valid_from, 0.0).len(), c.wall.len());
+                    }
+                    Err(r) => {
+                        let numbers = || c.force.iter().chain(&c.force_rate).chain([&c.valid_from]);
+                        match r.reason {
+                            Reason::NotFinite => prop_assert!(numbers().any(|x| !x.is_finite())),
+                            Reason::Negative => prop_assert!(c.force.iter().any(|f| *f < 0.0)),
+                            Reason::AboveLimit => {
+                                prop_assert!(c.force.iter().any(|f| *f > LIMITS.max_force))
+                            }
+                            Reason::UnknownWall => {
+                                prop_assert!(c.wall.iter().any(|w| WallId::from_name(w).is_none()))
+                            }
+                            Reason::Past => prop_assert!(c.valid_from < LIMITS.not_before),
+                            Reason::Malformed => {}
+                        }
+                        prop_assert!(!r.detail.is_empty());
+                    }
+                }
+            }
+        }
+    }
 }

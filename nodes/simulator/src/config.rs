@@ -398,4 +398,82 @@ mod tests {
         }
         assert!(seen >= 5, "config files found: {seen}");
     }
+
+    mod fuzz {
+        use super::*;
+        use proptest::prelude::*;
+
+        /// A params file for the simulator with random keys (declared, nested,
+        /// misspelt) and values of any type and edge.
+        fn file() -> impl Strategy<Value = String> {
+            let keys: Vec<String> = declarations()
+                .specs
+                .iter()
+                .map(|s| s.name.clone())
+                .chain(["bogus".to_string(), "preparation.t_strat".to_string()])
+                .collect();
+            let value = prop::sample::select(
+                &[
+                    "0",
+                    "1",
+                    "-1",
+                    "2",
+                    "16",
+                    "0.5",
+                    "1.0",
+                    "-0.5",
+                    "-50",
+                    "-60",
+                    "1e9",
+                    "1e400",
+                    ".nan",
+                    "-.inf",
+                    "~",
+                    "true",
+                    "free",
+                    "lockstep",
+                    "\"x\"",
+                    "[1]",
+                    "{a: 1}",
+                    "9223372036854775807",
+                    "1e-300",
+                ][..],
+            );
+            let kv = (prop::sample::select(keys), value);
+            (prop::collection::vec(kv, 0..8), any::<bool>()).prop_map(|(kv, global)| {
+                let mut s = format!(
+                    "{}:\n  ros__parameters:\n",
+                    if global { "/**" } else { "simulator" }
+                );
+                for (k, v) in kv {
+                    match k.split_once('.') {
+                        Some((g, leaf)) => s += &format!("    {g}:\n      {leaf}: {v}\n"),
+                        None => s += &format!("    {k}: {v}\n"),
+                    }
+                }
+                s
+            })
+        }
+
+        proptest! {
+            #![proptest_config(ProptestConfig::with_cases(256))]
+
+            /// From params-file text to a checked Config: a result, never a
+            /// panic; an error names the file (or the parameters).
+            #[test]
+            fn params_text_to_config_never_panics(text in file()) {
+                let path = std::env::temp_dir()
+                    .join(format!("granular-sim-fuzz-{}.yaml", std::process::id()));
+                std::fs::write(&path, &text).unwrap();
+                match declarations().resolve(&[&path], &[], "simulator", "/simulator") {
+                    Ok(p) => {
+                        if let Err(e) = Config::from_params(&p) {
+                            prop_assert!(!e.reason.is_empty(), "{}", e);
+                        }
+                    }
+                    Err(e) => prop_assert_eq!(e.source, path.display().to_string()),
+                }
+            }
+        }
+    }
 }
