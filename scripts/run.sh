@@ -3,7 +3,7 @@
 # and plots.
 #
 #   scripts/run.sh [CONFIG] [--out DIR] [--seed S] [--margin T] [--timeout S]
-#                  [--ns NAMESPACE] [-p NODE.PARAM:=VALUE ...]
+#                  [--ns NAMESPACE] [--record] [-p NODE.PARAM:=VALUE ...]
 #
 #   CONFIG   ROS 2 params file with simulator/loader/analyzer sections
 #            (default config/biaxial_256.yaml)
@@ -12,8 +12,10 @@
 #   --margin sim time to keep running after failure is detected (default 5)
 #   --timeout  wall-clock limit in seconds for the whole run (default: none)
 #   --ns     ROS namespace of the three nodes (default /run_<pid>)
+#   --record also start the recorder: the run's topics into DIR/run.mcap
+#            (-p recorder.topics:=[...] chooses them)
 #   -p NODE.PARAM:=VALUE   a parameter for one node, NODE one of simulator,
-#            loader, analyzer (e.g. -p simulator.n:=64 -p loader.alpha:=0.01)
+#            loader, analyzer, recorder (e.g. -p simulator.n:=64 -p loader.alpha:=0.01)
 #
 # Sets up .venv-ros + msgs (scripts/setup_ros.sh), builds the three nodes
 # (cargo build --release), starts them in a namespace of their own
@@ -26,8 +28,8 @@
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 CONFIG="" OUT="" SEED="" MARGIN=5 TIMEOUT="" NS="/run_$$"
-SIM_ARGS=() LOADER_ARGS=() ANALYZER_ARGS=()
-usage() { sed -n '2,25p' "$0" | sed 's/^# \{0,1\}//'; }
+SIM_ARGS=() LOADER_ARGS=() ANALYZER_ARGS=() RECORDER_ARGS=() RECORD=0
+usage() { sed -n '2,27p' "$0" | sed 's/^# \{0,1\}//'; }
 die() { echo "run.sh: $*" >&2; exit 2; }
 while [[ $# -gt 0 ]]; do
   case "$1" in
@@ -36,6 +38,7 @@ while [[ $# -gt 0 ]]; do
     --margin) [[ $# -ge 2 ]] || die "--margin needs a value"; MARGIN="$2"; shift 2 ;;
     --timeout) [[ $# -ge 2 ]] || die "--timeout needs a value"; TIMEOUT="$2"; shift 2 ;;
     --ns) [[ $# -ge 2 ]] || die "--ns needs a value"; NS="$2"; shift 2 ;;
+    --record) RECORD=1; shift ;;
     -p|--param)
       [[ $# -ge 2 ]] || die "$1 needs NODE.PARAM:=VALUE"
       spec="$2"; shift 2
@@ -45,7 +48,8 @@ while [[ $# -gt 0 ]]; do
         simulator) SIM_ARGS+=(-p "$rest") ;;
         loader) LOADER_ARGS+=(-p "$rest") ;;
         analyzer) ANALYZER_ARGS+=(-p "$rest") ;;
-        *) die "-p: unknown node '$node' (simulator, loader or analyzer)" ;;
+        recorder) RECORDER_ARGS+=(-p "$rest") ;;
+        *) die "-p: unknown node '$node' (simulator, loader, analyzer or recorder)" ;;
       esac ;;
     -h|--help) usage; exit 0 ;;
     -*) die "unknown option '$1' (see --help)" ;;
@@ -91,14 +95,16 @@ start() { # start NAME LOGFILE ARGS... ; the node's stdout+stderr go to LOGFILE
   PIDS+=($!) NAMES+=("$name")
 }
 alive() { kill -0 "$1" 2>/dev/null; }
-stop_all() { # SIGINT each node (the analyzer last: it writes its files), then SIGKILL stragglers
+stop_all() { # SIGINT each node (the analyzer, then the recorder last: they write files), then SIGKILL stragglers
   local i
   for i in "${!PIDS[@]}"; do
-    [[ "${NAMES[$i]}" == analyzer ]] && continue
+    [[ "${NAMES[$i]}" == analyzer || "${NAMES[$i]}" == recorder ]] && continue
     alive "${PIDS[$i]}" && kill -INT "${PIDS[$i]}" 2>/dev/null || true
   done
-  for i in "${!PIDS[@]}"; do
-    [[ "${NAMES[$i]}" == analyzer ]] && alive "${PIDS[$i]}" && kill -INT "${PIDS[$i]}" 2>/dev/null || true
+  for last in analyzer recorder; do
+    for i in "${!PIDS[@]}"; do
+      [[ "${NAMES[$i]}" == "$last" ]] && alive "${PIDS[$i]}" && kill -INT "${PIDS[$i]}" 2>/dev/null || true
+    done
   done
   local deadline=$((SECONDS + 15))
   for i in "${!PIDS[@]}"; do
@@ -117,7 +123,9 @@ trap 'INTERRUPTED=1' INT TERM
 trap 'stop_all' EXIT
 
 log "config $CONFIG, namespace $NS, ROS_DOMAIN_ID=$ROS_DOMAIN_ID -> $OUT"
-rm -f "$OUT"/{summary.json,timeseries.csv,alerts.jsonl,final_packing.json} "$OUT"/*.png
+rm -f "$OUT"/{summary.json,timeseries.csv,alerts.jsonl,final_packing.json,run.mcap} "$OUT"/*.png
+# The recorder first of all, when asked for: it must not miss the start.
+(( RECORD )) && start recorder "$OUT/logs/recorder.log" -p "output:=$OUT/run.mcap" "${RECORDER_ARGS[@]}"
 # Analyzer first (it must not miss the start), then the loader, then the simulator.
 start analyzer "$OUT/logs/analyzer.log" -p "output_dir:=$OUT" -p "stop_after_failure:=$MARGIN" "${ANALYZER_ARGS[@]}"
 start loader "$OUT/logs/loader.log" "${LOADER_ARGS[@]}"

@@ -54,8 +54,8 @@ REQUIREMENTS=(
   ros-ament-cmake-export-targets ros-ament-cmake-include-directories
   ros-ament-cmake-libraries ros-ament-cmake-target-dependencies
   ros-ament-cmake-test ros-ament-cmake-version ros-ament-cmake-gen-version-h
-  # test and analysis tools
-  pytest numpy matplotlib
+  # test and analysis tools (mcap-ros2-support reads the recorder's MCAP files)
+  pytest numpy matplotlib mcap-ros2-support==0.6.0
 )
 
 hash_str() { sha256sum | cut -c1-16; }

@@ -230,7 +230,8 @@ fn generate(packages: &[Package]) -> Result<String> {
         )
         .unwrap();
         for m in msgs {
-            emit_message(&mut out, m, &known, is_copy(m, &by_name))?;
+            let full = full_definition(m, &by_name)?;
+            emit_message(&mut out, m, &known, is_copy(m, &by_name), &full)?;
         }
         writeln!(out, "}}").unwrap();
     }
@@ -533,11 +534,53 @@ fn is_copy(m: &Message, by_name: &BTreeMap<(String, String), &Message>) -> bool 
     })
 }
 
+/// The `.msg` text of `m` followed by that of every type it depends on,
+/// directly or not (depth first, each once), each after a line of 80 `=` and
+/// `MSG: package/Type`: the self-contained definition rosbag2 stores as an
+/// MCAP schema of encoding `ros2msg`.
+fn full_definition(m: &Message, by_name: &BTreeMap<(String, String), &Message>) -> Result<String> {
+    fn deps<'a>(
+        m: &Message,
+        by_name: &BTreeMap<(String, String), &'a Message>,
+        seen: &mut Vec<&'a Message>,
+    ) -> Result<()> {
+        for f in &m.fields {
+            if let Base::Named(p, t) = &f.base {
+                let d = by_name
+                    .get(&(p.clone(), t.clone()))
+                    .ok_or_else(|| format!("{}/msg/{}: unknown type {p}/{t}", m.package, m.name))?;
+                if !seen.iter().any(|s| std::ptr::eq(*s, *d)) {
+                    seen.push(d);
+                    deps(d, by_name, seen)?;
+                }
+            }
+        }
+        Ok(())
+    }
+    let mut seen = Vec::new();
+    deps(m, by_name, &mut seen)?;
+    let mut text = m.text.trim_end().to_string();
+    for d in seen {
+        write!(
+            text,
+            "\n{}\nMSG: {}/{}\n{}",
+            "=".repeat(80),
+            d.package,
+            d.name,
+            d.text.trim_end()
+        )
+        .unwrap();
+    }
+    text.push('\n');
+    Ok(text)
+}
+
 fn emit_message(
     out: &mut String,
     m: &Message,
     known: &BTreeMap<(String, String), String>,
     copy: bool,
+    full_definition: &str,
 ) -> Result<()> {
     let ctx = |e: String| format!("{}/msg/{}: {e}", m.package, m.name);
     writeln!(out).unwrap();
@@ -601,6 +644,11 @@ fn emit_message(
         out,
         "        const DEFINITION: &'static str = {:?};",
         m.text
+    )
+    .unwrap();
+    writeln!(
+        out,
+        "        const FULL_DEFINITION: &'static str = {full_definition:?};"
     )
     .unwrap();
     let fields: Vec<String> = m

@@ -6,15 +6,10 @@ the node exits with status 2 and one line on stderr naming the file, the key
 and the reason, before anything runs (no log line: the node never started).
 """
 
-import json
 import os
 import subprocess
-import sys
-from pathlib import Path
 
 import pytest
-
-REPO = Path(__file__).resolve().parents[2]
 
 # node -> (a declared float key with a lower bound, a valid line for another key)
 NODES = {
@@ -31,35 +26,16 @@ KINDS = {
 }
 
 
-@pytest.fixture(scope="session")
-def node_binaries():
-    cmd = ["cargo", "build", "--release", "--quiet", "-p", "granular-simulator",
-           "-p", "granular-loader", "-p", "granular-analyzer",
-           "--message-format=json-render-diagnostics"]
-    res = subprocess.run(cmd, cwd=REPO, stdout=subprocess.PIPE, stderr=sys.stderr, text=True)
-    assert res.returncode == 0, f"{' '.join(cmd)} failed"
-    exes = {}
-    for line in res.stdout.splitlines():
-        try:
-            m = json.loads(line)
-        except ValueError:
-            continue
-        if m.get("reason") == "compiler-artifact" and m.get("executable"):
-            exes[m["target"]["name"]] = m["executable"]
-    assert set(NODES) <= exes.keys(), exes
-    return exes
-
-
 @pytest.mark.parametrize("kind", list(KINDS))
 @pytest.mark.parametrize("node", list(NODES))
-def test_bad_params_file_exits_2_naming_file_key_reason(tmp_path, node_binaries, domain_id,
+def test_bad_params_file_exits_2_naming_file_key_reason(tmp_path, binaries, domain_id,
                                                         node, kind):
     key, good = NODES[node]
     body, wanted = KINDS[kind]
     f = tmp_path / f"{node}_{kind}.yaml"
     # A valid line first: the error must point at the bad key, not the first one.
     f.write_text(f"{node}:\n  ros__parameters:\n    {good}\n    " + body(key))
-    res = subprocess.run([node_binaries[node], "--ros-args", "--params-file", str(f)],
+    res = subprocess.run([binaries[node], "--ros-args", "--params-file", str(f)],
                          env=dict(os.environ, ROS_DOMAIN_ID=str(domain_id)),
                          capture_output=True, text=True, timeout=30)
     assert res.returncode == 2, (res.returncode, res.stderr)

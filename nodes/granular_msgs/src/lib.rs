@@ -48,6 +48,10 @@ pub trait RosMessage: ros2_client::Message + Clone + Default + 'static {
     const NAME: &'static str;
     /// The `.msg` text the type was generated from.
     const DEFINITION: &'static str;
+    /// [`RosMessage::DEFINITION`] followed by the definitions of every type it
+    /// uses (each after a line of 80 `=` and `MSG: package/Type`): the
+    /// self-contained text rosbag2 stores as an MCAP schema (`ros2msg`).
+    const FULL_DEFINITION: &'static str;
     /// `(field name, ROS type as written in the .msg)`, in wire order.
     const FIELDS: &'static [(&'static str, &'static str)];
     /// `(constant name, value as a Rust literal)`; string values are quoted.
@@ -369,6 +373,26 @@ mod tests {
         assert_eq!(rosgraph_msgs::Clock::ros_type(), "rosgraph_msgs/msg/Clock");
         assert_eq!(msg::TYPE_NAMES.len(), 7);
         assert!(WallCommand::DEFINITION.contains("float64[] force_rate"));
+        // Dependencies after the own text, each once, nested ones included.
+        let full = diagnostic_msgs::DiagnosticArray::FULL_DEFINITION;
+        let sep = format!("\n{}\nMSG: ", "=".repeat(80));
+        let parts: Vec<&str> = full.split(&sep).collect();
+        let names: Vec<&str> = parts[1..]
+            .iter()
+            .map(|p| p.lines().next().unwrap())
+            .collect();
+        assert_eq!(
+            names,
+            [
+                "std_msgs/Header",
+                "builtin_interfaces/Time",
+                "diagnostic_msgs/DiagnosticStatus",
+                "diagnostic_msgs/KeyValue"
+            ]
+        );
+        assert!(parts[0].starts_with(diagnostic_msgs::DiagnosticArray::DEFINITION.trim_end()));
+        assert_eq!(Observables::FULL_DEFINITION.matches("MSG: ").count(), 1);
+        assert!(!msg::Alert::FULL_DEFINITION.contains("MSG: granular_msgs"));
     }
 
     #[test]
