@@ -13,6 +13,8 @@ string KIND_PRECURSOR="precursor"
 string KIND_FAILURE="failure"
 string KIND_INSTABILITY="instability"
 string KIND_NULL_MODE="null_mode"
+# States of the simulator's stream not seen (value: control periods missed).
+string KIND_GAP="gap"
 
 # Publication time (ROS time of the publisher: wall clock, or /clock under sim time).
 builtin_interfaces/Time stamp

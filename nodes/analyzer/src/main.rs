@@ -8,6 +8,7 @@
 //! StiffnessReport per analysed snapshot, with instability and null-mode
 //! alerts.
 
+mod gaps;
 mod output;
 mod record;
 mod stiffness;
@@ -307,6 +308,8 @@ struct Analyzer {
     stiffness_off: Option<String>,
     /// Where the worker sends its outcomes (the merged input channel).
     stiffness_tx: mpsc::Sender<Input>,
+    /// States of the Walls stream never seen (started late, lost).
+    gaps: gaps::StepGaps,
 }
 
 impl Analyzer {
@@ -349,6 +352,7 @@ impl Analyzer {
             stiffness_errors: 0,
             stiffness_off: None,
             stiffness_tx,
+            gaps: Default::default(),
         }
     }
 
@@ -361,6 +365,7 @@ impl Analyzer {
             }
             Input::Walls(w) => {
                 self.see_step(w.step);
+                self.check_gap(&w, &pubs.alerts);
                 self.recent_walls.push_back(w.clone());
                 if self.recent_walls.len() > 64 {
                     self.recent_walls.pop_front();
@@ -409,6 +414,37 @@ impl Analyzer {
         for j in joined {
             self.on_sample(j, &pubs.alerts);
         }
+    }
+
+    /// Reports states of the Walls stream this analyzer never saw.
+    fn check_gap(&mut self, w: &Walls, alerts: &ros2_client::Publisher<Alert>) {
+        let Some(info) = &self.info else { return };
+        let per = ((info.control_period / info.dt).round() as u64).max(1);
+        let Some(gap) = self.gaps.observe(w.step, w.time, info.control_period, per) else {
+            return;
+        };
+        let message = match gap.after_step {
+            None => format!(
+                "first state seen at t = {:.6} (step {}): started late or restarted, the run \
+                 description came latched; {} earlier control periods not seen",
+                gap.at_time, gap.at_step, gap.missed_states
+            ),
+            Some(after) => format!(
+                "states lost: step {after} to {} ({} control periods) not seen",
+                gap.at_step, gap.missed_states
+            ),
+        };
+        self.log.warn(message.clone());
+        let alert = Alert {
+            stamp: granular_msgs::builtin_interfaces::Time::now(),
+            step: gap.at_step,
+            time: gap.at_time,
+            kind: Alert::KIND_GAP.into(),
+            severity: Alert::WARN,
+            value: gap.missed_states as f64,
+            message,
+        };
+        self.publish(alerts, alert, json!({ "after_step": gap.after_step }));
     }
 
     fn see_step(&mut self, step: u64) {
@@ -742,6 +778,8 @@ impl Analyzer {
             stiffness: self.stiffness_summary(),
             complete,
         });
+        let mut summary = summary;
+        summary["step_gaps"] = json!(self.gaps.gaps);
         if let Err(e) = out.write_json("summary.json", &summary, true) {
             self.log.error(format!("summary.json: {e}"));
         }
