@@ -371,7 +371,19 @@ mod tests {
         assert_eq!(diagnostic_msgs::DiagnosticStatus::STALE, 3);
         assert_eq!(WallCommand::ros_type(), "granular_msgs/msg/WallCommand");
         assert_eq!(rosgraph_msgs::Clock::ros_type(), "rosgraph_msgs/msg/Clock");
-        assert_eq!(msg::TYPE_NAMES.len(), 7);
+        // One generated type per msgs/msg/*.msg file, none missed.
+        let files = std::fs::read_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/../../msgs/msg"))
+            .unwrap()
+            .filter(|e| {
+                e.as_ref()
+                    .unwrap()
+                    .path()
+                    .extension()
+                    .is_some_and(|x| x == "msg")
+            })
+            .count();
+        assert_eq!(msg::TYPE_NAMES.len(), files);
+        assert!(msg::TYPE_NAMES.contains(&"granular_msgs/msg/StiffnessReport"));
         assert!(WallCommand::DEFINITION.contains("float64[] force_rate"));
         // Dependencies after the own text, each once, nested ones included.
         let full = diagnostic_msgs::DiagnosticArray::FULL_DEFINITION;
