@@ -10,7 +10,8 @@
 #   --out    output folder (default out/<config name>[_s<seed>])
 #   --seed   packing seed (the simulator's `seed`; default: the config's)
 #   --margin sim time to keep running after failure is detected (default 5)
-#   --timeout  wall-clock limit in seconds for the whole run (default: none)
+#   --timeout  wall-clock limit in seconds for the run, counted from the start
+#              of the nodes (setup and build not counted; default: none)
 #   --ns     ROS namespace of the three nodes (default /run_<pid>)
 #   --record also start the recorder: the run's topics into DIR/run.mcap
 #            (-p recorder.topics:=[...] chooses them)
@@ -124,6 +125,7 @@ trap 'stop_all' EXIT
 
 log "config $CONFIG, namespace $NS, ROS_DOMAIN_ID=$ROS_DOMAIN_ID -> $OUT"
 rm -f "$OUT"/{summary.json,timeseries.csv,alerts.jsonl,final_packing.json,run.mcap} "$OUT"/*.png
+SECONDS=0   # --timeout counts from here: a first build can take minutes
 # The recorder first of all, when asked for: it must not miss the start.
 (( RECORD )) && start recorder "$OUT/logs/recorder.log" -p "output:=$OUT/run.mcap" "${RECORDER_ARGS[@]}"
 # Analyzer first (it must not miss the start), then the loader, then the simulator.
