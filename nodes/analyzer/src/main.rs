@@ -7,19 +7,25 @@
 //! worker thread (`stiffness::Worker`, newest snapshot wins) and publishes a
 //! StiffnessReport per analysed snapshot, with instability and null-mode
 //! alerts.
+//!
+//! The local-structure analysis (model.md 8: boxes, clustering, triangles,
+//! rolling bands, Mohr-Coulomb angle; `structure::Structure`) runs on the
+//! main thread for snapshots at t >= 0 every `structure.period` and
+//! publishes a StructureReport.
 
 mod gaps;
 mod output;
 mod record;
 mod stiffness;
+mod structure;
 
 use granular_analysis::precursor::{
     FailureCriteria, Localization, MonitorEvent, Precursor, PrecursorCriteria, RunMonitor,
 };
 use granular_analysis::{AnalysisConfig, MacroObservation, TriggerCriteria};
 use granular_msgs::msg::{
-    Alert, Contacts, Observables, ParticleStates, RunDescription, StiffnessReport, WallCommand,
-    Walls,
+    Alert, Contacts, Observables, ParticleStates, RunDescription, StiffnessReport,
+    StructureReport, WallCommand, Walls,
 };
 use granular_ros::{qos, Declarations, Logger, Params, RosNode, Startup};
 use output::{Output, SummaryInput};
@@ -160,6 +166,24 @@ fn declarations() -> Declarations {
         "the trigger is classified from the reports from t_fail - this on",
     )
     .greater_than(0.0);
+    d.boolean(
+        "structure.enabled",
+        true,
+        "run the local-structure analysis (model.md 8) on snapshots at t >= 0 and publish `structure`",
+    );
+    d.optional_float(
+        "structure.period",
+        "T",
+        "sim-time period of the structure reports (the first snapshot at or after each period); null: every snapshot",
+    )
+    .greater_than(0.0);
+    d.float(
+        "structure.band_half_width",
+        3.0,
+        "r_av",
+        "half width of the band region (along the found band direction through the box centre) for the triangle counts",
+    )
+    .greater_than(0.0);
     d
 }
 
@@ -183,6 +207,8 @@ struct Config {
     precursor: PrecursorCriteria,
     /// `None`: stiffness analysis off.
     stiffness: Option<StiffnessConfig>,
+    /// `None`: structure analysis off.
+    structure: Option<structure::Config>,
 }
 
 impl Config {
@@ -229,6 +255,10 @@ impl Config {
                 },
                 trigger_window: p.f64("stiffness.trigger_window"),
             }),
+            structure: p.bool("structure.enabled").then(|| structure::Config {
+                period: p.opt_f64("structure.period"),
+                band_half_width: p.f64("structure.band_half_width"),
+            }),
         })
     }
 }
@@ -249,6 +279,7 @@ enum Input {
 struct Pubs {
     alerts: ros2_client::Publisher<Alert>,
     stiffness: ros2_client::Publisher<StiffnessReport>,
+    structure: ros2_client::Publisher<StructureReport>,
 }
 
 /// Forwards a subscription into the merged channel.
@@ -310,6 +341,13 @@ struct Analyzer {
     stiffness_tx: mpsc::Sender<Input>,
     /// States of the Walls stream never seen (started late, lost).
     gaps: gaps::StepGaps,
+    structure: structure::Structure,
+    /// The newest snapshot due for a structure report, waiting for its Walls.
+    to_structure: Option<(ParticleStates, Contacts)>,
+    /// Why snapshots get no structure report (logged once).
+    structure_off: Option<String>,
+    /// (step, f/f0) of the recent Observables, for the structure reports.
+    recent_load: VecDeque<(u64, f64)>,
 }
 
 impl Analyzer {
@@ -319,6 +357,11 @@ impl Analyzer {
                 log.error(format!("cannot write to {}: {e}", d.display()));
                 std::process::exit(1)
             })
+        });
+        // Off: never fed, its summary keys stay null.
+        let cfg_structure = cfg.structure.unwrap_or(structure::Config {
+            period: None,
+            band_half_width: 1.0,
         });
         Analyzer {
             cfg,
@@ -353,6 +396,10 @@ impl Analyzer {
             stiffness_off: None,
             stiffness_tx,
             gaps: Default::default(),
+            structure: structure::Structure::new(cfg_structure),
+            to_structure: None,
+            structure_off: None,
+            recent_load: VecDeque::new(),
         }
     }
 
@@ -360,6 +407,10 @@ impl Analyzer {
         let joined = match input {
             Input::Obs(o) => {
                 self.see_step(o.step);
+                self.recent_load.push_back((o.step, o.f_over_f0));
+                if self.recent_load.len() > 256 {
+                    self.recent_load.pop_front();
+                }
                 self.latest = Some(o);
                 self.joiner.push_observables(o)
             }
@@ -372,18 +423,21 @@ impl Analyzer {
                 }
                 let out = self.joiner.push_walls(w);
                 self.dispatch_analysis();
+                self.dispatch_structure(&pubs.structure);
                 out
             }
             Input::States(s) => {
                 self.see_step(s.step);
                 self.pending_states = Some(s);
                 self.pair_snapshot();
+                self.dispatch_structure(&pubs.structure);
                 vec![]
             }
             Input::Contacts(c) => {
                 self.see_step(c.step);
                 self.pending_contacts = Some(c);
                 self.pair_snapshot();
+                self.dispatch_structure(&pubs.structure);
                 vec![]
             }
             Input::Command(c) => {
@@ -620,6 +674,9 @@ impl Analyzer {
         ) {
             m.precursor.add_snapshot(l);
         }
+        if self.cfg.structure.is_some() && self.structure.due(s.time) {
+            self.to_structure = Some((s.clone(), c.clone()));
+        }
         let max_grains = self.cfg.stiffness.as_ref().map(|c| c.max_grains);
         if let Some(max) = max_grains.filter(|_| s.time >= 0.0) {
             if s.n > max {
@@ -638,13 +695,9 @@ impl Analyzer {
         let Some(step) = self.to_analyse.as_ref().map(|(s, _)| s.step) else {
             return;
         };
-        let Some(k) = self.recent_walls.iter().rposition(|w| w.step <= step) else {
+        let Some(k) = self.walls_for(step) else {
             return;
         };
-        let exact = self.recent_walls[k].step == step;
-        if !exact && self.recent_walls.back().is_none_or(|w| w.step <= step) {
-            return; // wait for the Walls of this step
-        }
         let (s, c) = self.to_analyse.take().expect("checked");
         self.analysed_step = Some(step);
         let cfg = self.cfg.stiffness.as_ref().expect("analysis on");
@@ -674,6 +727,64 @@ impl Analyzer {
         self.worker
             .get_or_insert_with(|| Worker::start(analysis, tx, Input::Stiffness))
             .submit(job);
+    }
+
+    /// The index in `recent_walls` of the Walls of `step` (or the latest
+    /// before it, when a later one shows the exact step was lost); None
+    /// while they may still come.
+    fn walls_for(&self, step: u64) -> Option<usize> {
+        let k = self.recent_walls.iter().rposition(|w| w.step <= step)?;
+        let exact = self.recent_walls[k].step == step;
+        if !exact && self.recent_walls.back().is_none_or(|w| w.step <= step) {
+            return None; // wait for the Walls of this step
+        }
+        Some(k)
+    }
+
+    /// The structure report of the waiting snapshot once its Walls are in:
+    /// published, written to structure.csv.
+    fn dispatch_structure(&mut self, publisher: &ros2_client::Publisher<StructureReport>) {
+        let Some(step) = self.to_structure.as_ref().map(|(s, _)| s.step) else {
+            return;
+        };
+        let Some(k) = self.walls_for(step) else {
+            return;
+        };
+        let (s, c) = self.to_structure.take().expect("checked");
+        let material = match self.info.as_ref().map(Material::of) {
+            Some(Ok(m)) => m,
+            Some(Err(e)) => return self.structure_off(e),
+            None => return self.structure_off("no RunDescription yet".into()),
+        };
+        let w = &self.recent_walls[k];
+        let net = match stiffness::network(&s, &c, w, &self.force_rates, &material) {
+            Ok(n) => n,
+            Err(e) => return self.structure_off(e),
+        };
+        let exact = (w.step == step).then_some(w);
+        let f_over_f0 = self
+            .recent_load
+            .iter()
+            .rev()
+            .find(|(st, _)| *st == step)
+            .map_or(f64::NAN, |l| l.1);
+        let msg = self.structure.report(step, &net, exact, f_over_f0);
+        if let Some(out) = &mut self.out {
+            if let Err(e) = out.structure_row(&msg) {
+                self.log.error(format!("structure.csv: {e}"));
+            }
+        }
+        if let Err(e) = publisher.publish(msg) {
+            self.log
+                .error(format!("publishing a structure report: {e:?}"));
+        }
+    }
+
+    fn structure_off(&mut self, why: String) {
+        if self.structure_off.as_ref() != Some(&why) {
+            self.log.warn(format!("structure analysis skipped: {why}"));
+            self.structure_off = Some(why);
+        }
     }
 
     fn stiffness_off(&mut self, why: String) {
@@ -776,12 +887,18 @@ impl Analyzer {
             wall_time_s: self.started.elapsed().as_secs_f64(),
             simulator_failed_at: self.simulator_failed_at,
             stiffness: self.stiffness_summary(),
+            structure: self.structure_summary(),
             complete,
         });
         let mut summary = summary;
         summary["step_gaps"] = json!(self.gaps.gaps);
         if let Err(e) = out.write_json("summary.json", &summary, true) {
             self.log.error(format!("summary.json: {e}"));
+        }
+        if self.cfg.structure.is_some() {
+            if let Err(e) = out.write_json("structure_profiles.json", &self.structure.profiles(), false) {
+                self.log.error(format!("structure_profiles.json: {e}"));
+            }
         }
         if let Some((s, c)) = &self.final_snapshot {
             let walls = self
@@ -795,6 +912,19 @@ impl Analyzer {
                 self.log.error(format!("final_packing.json: {e}"));
             }
         }
+    }
+
+    /// The structure keys of summary.json (null with the analysis off or
+    /// before failure).
+    fn structure_summary(&self) -> serde_json::Value {
+        let t_fail = self
+            .monitor
+            .as_ref()
+            .and_then(RunMonitor::failed)
+            .map(|f| f.t_fail);
+        let mut s = self.structure.summary(t_fail);
+        s["structure_not_analysed"] = json!(self.structure_off);
+        s
     }
 
     /// The stiffness keys of summary.json (all null with the analysis off).
@@ -955,6 +1085,7 @@ fn run(mut node: RosNode, cfg: Config) -> Result<(), Box<dyn std::error::Error>>
         alerts: node.publisher::<Alert>("alerts", alerts_qos)?,
         // Reliable like the alerts: one small message per snapshot.
         stiffness: node.publisher::<StiffnessReport>("stiffness", qos::reliable(100))?,
+        structure: node.publisher::<StructureReport>("structure", qos::reliable(100))?,
     };
     node.log.info(format!(
         "listening on {} (alerts on {}){}",

@@ -5,7 +5,9 @@
 use crate::record::{wall_index, Joined, RunInfo};
 use granular_analysis::precursor::{Failure, PrecursorCriteria, RunMonitor};
 use granular_dem2d::observables::TIMESERIES_COLUMNS;
-use granular_msgs::msg::{Contacts, Observables, ParticleStates, StiffnessReport, Walls};
+use granular_msgs::msg::{
+    Contacts, Observables, ParticleStates, StiffnessReport, StructureReport, Walls,
+};
 use serde_json::{json, Value as Json};
 use std::fs::File;
 use std::io::{self, BufWriter, Write};
@@ -157,11 +159,81 @@ pub fn stiffness_line(r: &StiffnessReport) -> String {
     .join(",")
 }
 
+/// structure.csv: one row per StructureReport (the message's scalar
+/// fields, same names; `bands_N` for N Fourier terms; sigma_r(Theta) and the
+/// profiles go to structure_profiles.json).
+pub const STRUCTURE_COLUMNS: [&str; 29] = [
+    "step",
+    "time",
+    "f_over_f0",
+    "box_side",
+    "boxes",
+    "sliding_mean",
+    "sliding_variance",
+    "t_thesis",
+    "t_dispersion",
+    "mean_abs_sliding_change",
+    "emptied_fraction",
+    "triangles",
+    "triangles_non_sliding",
+    "triangles_in_band",
+    "triangles_non_sliding_in_band",
+    "band_half_width",
+    "circle_radius",
+    "contacts_in_circle",
+    "theta_peak",
+    "band_direction",
+    "nu",
+    "bands_5",
+    "bands_10",
+    "bands_20",
+    "bands_30",
+    "bands_40",
+    "mohr_coulomb_angle",
+    "rolling_sliding_correlation",
+    "sigma_r_peak",
+];
+
+pub fn structure_line(r: &StructureReport) -> String {
+    let peak = r.sigma_r.get(r.theta_peak as usize).copied().unwrap_or(f64::NAN);
+    let mut f = vec![
+        r.step.to_string(),
+        num(r.time),
+        num(r.f_over_f0),
+        num(r.box_side),
+        r.boxes.to_string(),
+        num(r.sliding_mean),
+        num(r.sliding_variance),
+        num(r.t_thesis),
+        num(r.t_dispersion),
+        num(r.mean_abs_sliding_change),
+        num(r.emptied_fraction),
+        r.triangles.to_string(),
+        r.triangles_non_sliding.to_string(),
+        r.triangles_in_band.to_string(),
+        r.triangles_non_sliding_in_band.to_string(),
+        num(r.band_half_width),
+        num(r.circle_radius),
+        r.contacts_in_circle.to_string(),
+        num(r.theta_peak),
+        num(r.band_direction),
+        num(r.nu),
+    ];
+    f.extend(r.bands.iter().map(u32::to_string));
+    f.extend([
+        num(r.mohr_coulomb_angle),
+        num(r.rolling_sliding_correlation),
+        num(peak),
+    ]);
+    f.join(",")
+}
+
 /// The open files of a run.
 pub struct Output {
     dir: PathBuf,
     csv: BufWriter<File>,
     stiffness: BufWriter<File>,
+    structure: BufWriter<File>,
     alerts: BufWriter<File>,
 }
 
@@ -181,11 +253,15 @@ impl Output {
         let mut stiffness = BufWriter::new(File::create(dir.join("stiffness.csv"))?);
         writeln!(stiffness, "{}", STIFFNESS_COLUMNS.join(","))?;
         stiffness.flush()?;
+        let mut structure = BufWriter::new(File::create(dir.join("structure.csv"))?);
+        writeln!(structure, "{}", STRUCTURE_COLUMNS.join(","))?;
+        structure.flush()?;
         let alerts = BufWriter::new(File::create(dir.join("alerts.jsonl"))?);
         Ok(Self {
             dir: dir.to_path_buf(),
             csv,
             stiffness,
+            structure,
             alerts,
         })
     }
@@ -202,6 +278,10 @@ impl Output {
         writeln!(self.stiffness, "{}", stiffness_line(r))
     }
 
+    pub fn structure_row(&mut self, r: &StructureReport) -> io::Result<()> {
+        writeln!(self.structure, "{}", structure_line(r))
+    }
+
     /// Appends one alert and flushes it (alerts are rare and wanted at once).
     pub fn alert(&mut self, a: &Json) -> io::Result<()> {
         writeln!(self.alerts, "{a}")?;
@@ -211,6 +291,7 @@ impl Output {
     pub fn flush(&mut self) -> io::Result<()> {
         self.csv.flush()?;
         self.stiffness.flush()?;
+        self.structure.flush()?;
         self.alerts.flush()
     }
 
@@ -299,6 +380,8 @@ pub struct SummaryInput<'a> {
     /// hyperstatic_min, null_modes_at_trigger` go to the top level, the rest
     /// under `stiffness`.
     pub stiffness: Json,
+    /// `structure::Structure::summary`: its keys go to the top level.
+    pub structure: Json,
     pub complete: bool,
 }
 
@@ -327,7 +410,7 @@ pub fn summary(s: &SummaryInput) -> Json {
         take("hyperstatic_min"),
         take("null_modes_at_trigger"),
     );
-    json!({
+    let mut out = json!({
         "n": info.map(|i| i.n),
         "seed": info.map(|i| i.seed),
         "dim": info.map(|i| i.dim),
@@ -362,7 +445,11 @@ pub fn summary(s: &SummaryInput) -> Json {
         "stiffness": st,
         "complete": s.complete,
         "written_by": "analyzer",
-    })
+    });
+    if let (Some(o), Some(extra)) = (out.as_object_mut(), s.structure.as_object()) {
+        o.extend(extra.clone());
+    }
+    out
 }
 
 #[cfg(test)]
@@ -441,6 +528,7 @@ mod tests {
             wall_time_s: 1.0,
             simulator_failed_at: None,
             stiffness: Json::Null,
+            structure: Json::Null,
             complete: false,
         });
         for key in [
