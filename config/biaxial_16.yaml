@@ -29,3 +29,7 @@ loader:
 analyzer:
   ros__parameters:
     snapshot_topics: [particles, contacts]
+    # One structure report (model.md 8) per 5 T: each keeps 600 numbers of
+    # profiles for structure_profiles.json, and a run lasts thousands of T.
+    structure:
+      period: 5.0

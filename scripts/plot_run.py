@@ -18,6 +18,18 @@ and, if DIR/stiffness.csv (the analyzer's StiffnessReports) has rows:
   delta.png            the mean error Delta = |df_ext/dt - k v|/|df_ext/dt|
                        [3.13] against f/f0 (running median over 11 reports)
 
+and, if DIR/structure.csv (the analyzer's StructureReports, model.md 8) has rows:
+
+  structure_sliding.png  the final packing's sliding contacts with the
+                       Mohr-Coulomb directions (at alpha_MC to the larger
+                       principal stress) and the found band direction drawn
+  clustering.png       the clustering t (thesis form and index of dispersion)
+                       against f/f0
+  sigma_r.png          sigma_r(Theta) at a few loads up to failure
+  rolling_profile.png  the binned mean rolling velocity across the band (line
+                       at 45 or 135 deg, whichever is nearer the peak at
+                       failure) as an image: f/f0 upward, position across
+
 Usage: scripts/plot_run.py DIR
 """
 import csv
@@ -115,6 +127,9 @@ def main(out):
     if (out / "stiffness.csv").exists() and sum(1 for _ in open(out / "stiffness.csv")) > 1:
         plot_stiffness(out, read_columns(out / "stiffness.csv"), ts, summary, title, nearest, f)
 
+    if (out / "structure.csv").exists() and sum(1 for _ in open(out / "structure.csv")) > 2:
+        plot_structure(out, read_columns(out / "structure.csv"), summary, title)
+
     packing = out / "final_packing.json"
     if packing.exists():
         p = json.loads(packing.read_text())
@@ -200,6 +215,110 @@ def plot_stiffness(out, st, ts, summary, title, nearest, f):
     ax.set_title(f"{title}, kn = {summary.get('kn')}")
     fig.tight_layout()
     fig.savefig(out / "delta.png", dpi=120)
+    plt.close(fig)
+
+
+def plot_structure(out, sr, summary, title):
+    f_fail = summary.get("f_fail_over_f0")
+    t_fail = summary.get("t_fail")
+    # The first report is the prepared state (every contact sliding at mu = 0).
+    keep = list(range(1, len(sr["time"])))
+    load = [sr["f_over_f0"][k] for k in keep]
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.plot(load, [sr["t_thesis"][k] for k in keep], "b.-", lw=0.8, ms=3,
+            label=r"$t = (\sigma^2 - \bar M_s)/\sqrt{2/(n-1)}$")
+    ax.plot(load, [sr["t_dispersion"][k] for k in keep], "g.-", lw=0.8, ms=3,
+            label=r"$t = (\sigma^2/\bar M_s - 1)/\sqrt{2/(n-1)}$")
+    ax.axhline(0, color="0.5", lw=0.5)
+    if f_fail:
+        ax.axvline(f_fail, color="k", ls="--", lw=0.8, label=r"$f_{fail}$")
+    ax.legend(fontsize=8)
+    ax.set_xlabel(r"$f / f_0$")
+    ax.set_ylabel("clustering t of sliding contacts over boxes")
+    ax.set_title(title)
+    fig.tight_layout()
+    fig.savefig(out / "clustering.png", dpi=120)
+    plt.close(fig)
+
+    profiles_path = out / "structure_profiles.json"
+    if not profiles_path.exists():
+        return
+    prof = json.loads(profiles_path.read_text())["reports"][1:]
+    if not prof:
+        return
+    before = [r for r in prof if t_fail is None or r["time"] <= t_fail] or prof
+    fig, ax = plt.subplots(figsize=(6, 4))
+    picks = sorted({round(q * (len(before) - 1)) for q in (0.0, 0.5, 0.8, 0.95, 1.0)})
+    for k in picks:
+        r = before[k]
+        ax.plot(range(180), r["sigma_r"], lw=0.9, label=f"f/f0 = {r['f_over_f0']:.3f}")
+    ax.set_xlabel(r"$\Theta$ [deg]")
+    ax.set_ylabel(r"$\sigma_r(\Theta)$")
+    ax.legend(fontsize=8)
+    ax.set_title(title)
+    fig.tight_layout()
+    fig.savefig(out / "sigma_r.png", dpi=120)
+    plt.close(fig)
+
+    # Across the band at failure: the stored line (45 or 135 deg) nearer its peak.
+    peak = before[-1]["theta_peak"]
+    theta = 45 if abs(peak - 45) <= abs(peak - 135) else 135
+    radius = sr["circle_radius"][-1]
+    image = [[float("nan") if v is None else v for v in r[f"profile_{theta}"]] for r in prof]
+    loads = [r["f_over_f0"] for r in prof]
+    fig, ax = plt.subplots(figsize=(6, 5))
+    bins = len(image[0])
+    xs = [-radius + 2 * radius * b / bins for b in range(bins + 1)]
+    ys = [loads[0]] + [0.5 * (a + b) for a, b in zip(loads, loads[1:])] + [loads[-1]]
+    mesh = ax.pcolormesh(xs, ys, image, shading="flat", cmap="viridis")
+    fig.colorbar(mesh, ax=ax, label=r"mean $v_r$ per bin")
+    if f_fail:
+        ax.axhline(f_fail, color="w", ls="--", lw=0.8)
+    ax.set_xlabel(f"position along the line at {theta} deg (across the band) [L]")
+    ax.set_ylabel(r"$f / f_0$")
+    ax.set_title(title)
+    fig.tight_layout()
+    fig.savefig(out / "rolling_profile.png", dpi=120)
+    plt.close(fig)
+
+    packing = out / "final_packing.json"
+    if not packing.exists():
+        return
+    p = json.loads(packing.read_text())
+    x, y = p["position"][0::2], p["position"][1::2]
+    w = p.get("walls")
+    if not w or len(w) < 4:
+        return
+    fig, ax = plt.subplots(figsize=(6, 6))
+    ax.add_collection(PatchCollection([Circle((a, b), r) for a, b, r in zip(x, y, p["radius"])],
+                                      facecolor="0.92", edgecolor="0.7", lw=0.2))
+    c = p["contacts"]
+    segs = [[(x[i], y[i]), (x[j], y[j])] for i, j, s in zip(c["i"], c["j"], p["status"]) if s == 2]
+    ax.add_collection(LineCollection(segs, colors="red", lw=1.2, label=f"sliding ({len(segs)})"))
+    ax.plot([w[0], w[1], w[1], w[0], w[0]], [w[2], w[2], w[3], w[3], w[2]], "k-", lw=1)
+    cx, cy = 0.5 * (w[0] + w[1]), 0.5 * (w[2] + w[3])
+    half = 0.5 * max(w[1] - w[0], w[3] - w[2])
+    import math
+    alpha = sr["mohr_coulomb_angle"][-1]
+    # The larger principal stress is along y (the loaded axis) when sigma_d > 0.
+    major = 90.0 if summary.get("f_fail_over_f0") is None or sr["f_over_f0"][-1] >= 1.0 else 0.0
+    if alpha == alpha:
+        for k, a in enumerate((major - alpha, major + alpha)):
+            e = (math.cos(math.radians(a)), math.sin(math.radians(a)))
+            ax.plot([cx - half * e[0], cx + half * e[0]], [cy - half * e[1], cy + half * e[1]], "b-",
+                    lw=1, label=rf"Mohr-Coulomb, $\alpha_{{MC}}$ = {alpha:.1f} deg" if k == 0 else None)
+    band = sr["band_direction"][-1]
+    e = (math.cos(math.radians(band)), math.sin(math.radians(band)))
+    ax.plot([cx - half * e[0], cx + half * e[0]], [cy - half * e[1], cy + half * e[1]], "g--", lw=1,
+            label=f"band direction {band:.0f} deg")
+    ax.set_aspect("equal")
+    ax.set_xlim(w[0] - 0.02, w[1] + 0.02)
+    ax.set_ylim(w[2] - 0.02, w[3] + 0.02)
+    ax.legend(loc="upper right", fontsize=8)
+    ax.set_title(f"{title}, t = {p['time']:.1f}: sliding contacts")
+    fig.tight_layout()
+    fig.savefig(out / "structure_sliding.png", dpi=120)
     plt.close(fig)
 
 
