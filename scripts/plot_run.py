@@ -222,7 +222,7 @@ def plot_structure(out, sr, summary, title):
     f_fail = summary.get("f_fail_over_f0")
     t_fail = summary.get("t_fail")
     # The first report is the prepared state (every contact sliding at mu = 0).
-    keep = list(range(1, len(sr["time"])))
+    keep = [k for k in range(1, len(sr["time"])) if sr["f_over_f0"][k] == sr["f_over_f0"][k]]
     load = [sr["f_over_f0"][k] for k in keep]
 
     fig, ax = plt.subplots(figsize=(6, 4))
@@ -244,7 +244,8 @@ def plot_structure(out, sr, summary, title):
     profiles_path = out / "structure_profiles.json"
     if not profiles_path.exists():
         return
-    prof = json.loads(profiles_path.read_text())["reports"][1:]
+    prof = [r for r in json.loads(profiles_path.read_text())["reports"][1:]
+            if r["f_over_f0"] is not None]
     if not prof:
         return
     before = [r for r in prof if t_fail is None or r["time"] <= t_fail] or prof

@@ -118,8 +118,9 @@ def test_structure_reports_over_dds(ros, domain_id, tmp_path):
         assert int(rows[m.step]["triangles"]) == m.triangles
         # f/f0 of the same step's Observables.
         assert float(row["f_over_f0"]) == pytest.approx(m.f_over_f0, rel=1e-12)
-    first = min(reports.values(), key=lambda m: m.time)
-    assert math.isnan(first.mean_abs_sliding_change), "no change on the first report"
+    first = rows[min(rows)]
+    assert first["mean_abs_sliding_change"] == "nan", "no change on the first report"
+    assert all(r["mean_abs_sliding_change"] != "nan" for k, r in rows.items() if k != min(rows))
 
     for key in SUMMARY_KEYS:
         assert key in summary, key

@@ -24,8 +24,8 @@ use granular_analysis::precursor::{
 };
 use granular_analysis::{AnalysisConfig, MacroObservation, TriggerCriteria};
 use granular_msgs::msg::{
-    Alert, Contacts, Observables, ParticleStates, RunDescription, StiffnessReport,
-    StructureReport, WallCommand, Walls,
+    Alert, Contacts, Observables, ParticleStates, RunDescription, StiffnessReport, StructureReport,
+    WallCommand, Walls,
 };
 use granular_ros::{qos, Declarations, Logger, Params, RosNode, Startup};
 use output::{Output, SummaryInput};
@@ -412,7 +412,9 @@ impl Analyzer {
                     self.recent_load.pop_front();
                 }
                 self.latest = Some(o);
-                self.joiner.push_observables(o)
+                let out = self.joiner.push_observables(o);
+                self.dispatch_structure(&pubs.structure);
+                out
             }
             Input::Walls(w) => {
                 self.see_step(w.step);
@@ -750,6 +752,12 @@ impl Analyzer {
         let Some(k) = self.walls_for(step) else {
             return;
         };
+        // f/f0 of the step; NaN once a later Observables shows it was lost.
+        let f_over_f0 = match self.recent_load.iter().rev().find(|(st, _)| *st <= step) {
+            Some(&(st, f)) if st == step => f,
+            _ if self.recent_load.back().is_some_and(|l| l.0 > step) => f64::NAN,
+            _ => return, // wait for the Observables of this step
+        };
         let (s, c) = self.to_structure.take().expect("checked");
         let material = match self.info.as_ref().map(Material::of) {
             Some(Ok(m)) => m,
@@ -762,12 +770,6 @@ impl Analyzer {
             Err(e) => return self.structure_off(e),
         };
         let exact = (w.step == step).then_some(w);
-        let f_over_f0 = self
-            .recent_load
-            .iter()
-            .rev()
-            .find(|(st, _)| *st == step)
-            .map_or(f64::NAN, |l| l.1);
         let msg = self.structure.report(step, &net, exact, f_over_f0);
         if let Some(out) = &mut self.out {
             if let Err(e) = out.structure_row(&msg) {
@@ -896,7 +898,9 @@ impl Analyzer {
             self.log.error(format!("summary.json: {e}"));
         }
         if self.cfg.structure.is_some() {
-            if let Err(e) = out.write_json("structure_profiles.json", &self.structure.profiles(), false) {
+            if let Err(e) =
+                out.write_json("structure_profiles.json", &self.structure.profiles(), false)
+            {
                 self.log.error(format!("structure_profiles.json: {e}"));
             }
         }

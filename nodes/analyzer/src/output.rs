@@ -195,7 +195,11 @@ pub const STRUCTURE_COLUMNS: [&str; 29] = [
 ];
 
 pub fn structure_line(r: &StructureReport) -> String {
-    let peak = r.sigma_r.get(r.theta_peak as usize).copied().unwrap_or(f64::NAN);
+    let peak = r
+        .sigma_r
+        .get(r.theta_peak as usize)
+        .copied()
+        .unwrap_or(f64::NAN);
     let mut f = vec![
         r.step.to_string(),
         num(r.time),

@@ -125,7 +125,10 @@ impl Structure {
         };
         let tri = triangles(net, Some(&band));
         let mohr_coulomb = walls
-            .and_then(|w| (w.stress.len() >= 2).then(|| mohr_coulomb_angle(w.stress[0].abs(), w.stress[1].abs())))
+            .and_then(|w| {
+                (w.stress.len() >= 2)
+                    .then(|| mohr_coulomb_angle(w.stress[0].abs(), w.stress[1].abs()))
+            })
             .unwrap_or(f64::NAN);
         let nan = |x: Option<f64>| x.unwrap_or(f64::NAN);
         let msg = StructureReport {
