@@ -485,6 +485,26 @@ mod tests {
     }
 
     #[test]
+    fn structure_line_has_every_column() {
+        let r = StructureReport {
+            step: 9,
+            theta_peak: 2.0,
+            sigma_r: vec![0.0, 0.5, 1.5],
+            bands: [1, 2, 3, 4, 5],
+            t_dispersion: f64::NAN,
+            ..Default::default()
+        };
+        let line = structure_line(&r);
+        let f: Vec<&str> = line.split(',').collect();
+        assert_eq!(f.len(), STRUCTURE_COLUMNS.len());
+        assert_eq!(f[0], "9");
+        let at = |name: &str| f[STRUCTURE_COLUMNS.iter().position(|c| *c == name).unwrap()];
+        assert_eq!(at("t_dispersion"), "nan");
+        assert_eq!((at("bands_5"), at("bands_40")), ("1", "5"));
+        assert_eq!(at("sigma_r_peak"), "1.5");
+    }
+
+    #[test]
     fn final_packing_in_the_dem_shape() {
         let s = ParticleStates {
             dim: 2,

@@ -233,3 +233,129 @@ impl Structure {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use granular_analysis::{Contact, ContactStatus, Grain, Partner, Wall};
+
+    /// Three touching grains (one triangle) and a fourth touching one of
+    /// them, in a box of side 1; `sliding` marks the contact 0-1 sliding.
+    fn net(time: f64, sliding: bool) -> ContactNetwork2 {
+        let r = 0.05;
+        let h = r * 3f64.sqrt();
+        let pos = [[0.45, 0.45], [0.55, 0.45], [0.5, 0.45 + h], [0.65, 0.45]];
+        let grains = pos
+            .iter()
+            .enumerate()
+            .map(|(k, &position)| Grain {
+                position,
+                velocity: [0.0; 2],
+                angular_velocity: 0.1 * k as f64,
+                radius: r,
+                mass: 1.0,
+                inertia: 0.5 * r * r,
+            })
+            .collect();
+        let walls = [(0, 1.0, 0.0), (0, -1.0, 1.0), (1, 1.0, 0.0), (1, -1.0, 1.0)]
+            .map(|(axis, inward_sign, position)| Wall {
+                axis,
+                inward_sign,
+                position,
+                velocity: 0.0,
+                mass: 1.0,
+                external_force_rate: 0.0,
+            })
+            .to_vec();
+        let contact = |i: usize, j: usize, s: bool| {
+            let d = [pos[j][0] - pos[i][0], pos[j][1] - pos[i][1]];
+            let l = d[0].hypot(d[1]);
+            Contact {
+                i,
+                partner: Partner::Grain(j),
+                normal: [d[0] / l, d[1] / l],
+                status: if s {
+                    ContactStatus::Sliding
+                } else {
+                    ContactStatus::Closed
+                },
+                normal_force: 1.0,
+                tangential_force: 0.0,
+                kn: 1.0,
+                kt: 1.0,
+                mu: 0.5,
+            }
+        };
+        ContactNetwork2 {
+            time,
+            grains,
+            walls,
+            contacts: vec![
+                contact(0, 1, sliding),
+                contact(1, 2, false),
+                contact(0, 2, false),
+                contact(1, 3, false),
+            ],
+            accelerations: None,
+        }
+    }
+
+    fn walls(stress: [f64; 2]) -> Walls {
+        Walls {
+            stress: stress.to_vec(),
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn a_report_counts_triangles_and_takes_the_mohr_coulomb_angle_of_the_walls() {
+        let mut s = Structure::new(Config {
+            period: Some(1.0),
+            band_half_width: 3.0,
+        });
+        assert!(s.due(0.0) && !s.due(-0.1));
+        let m = s.report(7, &net(0.0, false), Some(&walls([-1.0, -2.0])), 1.0);
+        assert_eq!((m.triangles, m.triangles_non_sliding), (1, 1));
+        assert_eq!(m.sigma_r.len(), 180);
+        assert_eq!(
+            m.band_direction,
+            ((m.theta_peak as usize + 90) % 180) as f64
+        );
+        // sin(phi) = (2 - 1)/(2 + 1).
+        let expected = 45.0 - 0.5 * (1.0f64 / 3.0).asin().to_degrees();
+        assert!((m.mohr_coulomb_angle - expected).abs() < 1e-12);
+        assert!(m.mean_abs_sliding_change.is_nan(), "no previous report");
+        assert!(!s.due(0.5) && s.due(1.0), "structure.period");
+        let m = s.report(8, &net(1.0, true), None, 1.1);
+        assert_eq!((m.triangles, m.triangles_non_sliding), (1, 0));
+        assert!(m.mohr_coulomb_angle.is_nan(), "no Walls of the step");
+        assert!(
+            m.mean_abs_sliding_change > 0.0,
+            "one contact began to slide"
+        );
+    }
+
+    #[test]
+    fn the_summary_leaves_out_the_prepared_state_and_takes_the_report_before_failure() {
+        let mut s = Structure::new(Config {
+            period: None,
+            band_half_width: 3.0,
+        });
+        let empty = s.summary(Some(1.0));
+        assert!(empty["clustering_t_max"].is_null() && empty["bands_at_failure"].is_null());
+        for (k, t) in [0.0, 1.0, 2.0, 3.0].into_iter().enumerate() {
+            s.report(k as u64, &net(t, k == 0 || k == 3), None, 1.0 + t);
+        }
+        let all = s.reports.clone();
+        let sum = s.summary(Some(2.5));
+        let t_max = all[1..].iter().map(|r| r.t_thesis).fold(f64::MIN, f64::max);
+        assert_eq!(sum["clustering_t_max"], json!(t_max));
+        assert_eq!(sum["structure_at_failure_time"], json!(2.0));
+        assert_eq!(sum["clustering_t_at_failure"], json!(all[2].t_thesis));
+        assert_eq!(
+            sum["bands_at_failure"].as_object().map(|m| m.len()),
+            Some(5)
+        );
+        assert!(s.summary(None)["clustering_t_at_failure"].is_null());
+    }
+}
