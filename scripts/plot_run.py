@@ -25,10 +25,12 @@ and, if DIR/structure.csv (the analyzer's StructureReports, model.md 8) has rows
                        principal stress) and the found band direction drawn
   clustering.png       the clustering t (thesis form and index of dispersion)
                        against f/f0
-  sigma_r.png          sigma_r(Theta) at a few loads up to failure
+  sigma_r.png          sigma_r(Theta), each over its mean, at a few loads up
+                       to failure
   rolling_profile.png  the binned mean rolling velocity across the band (line
                        at 45 or 135 deg, whichever is nearer the peak at
-                       failure) as an image: f/f0 upward, position across
+                       failure), each report over its mean, as an image:
+                       f/f0 upward, position across
 
 Usage: scripts/plot_run.py DIR
 """
@@ -253,9 +255,12 @@ def plot_structure(out, sr, summary, title):
     picks = sorted({round(q * (len(before) - 1)) for q in (0.0, 0.5, 0.8, 0.95, 1.0)})
     for k in picks:
         r = before[k]
-        ax.plot(range(180), r["sigma_r"], lw=0.9, label=f"f/f0 = {r['f_over_f0']:.3f}")
+        # Over its mean over Theta: the level grows by orders of magnitude with the load.
+        mean = sum(r["sigma_r"]) / 180 or 1.0
+        ax.plot(range(180), [v / mean for v in r["sigma_r"]], lw=0.9,
+                label=f"f/f0 = {r['f_over_f0']:.3f}")
     ax.set_xlabel(r"$\Theta$ [deg]")
-    ax.set_ylabel(r"$\sigma_r(\Theta)$")
+    ax.set_ylabel(r"$\sigma_r(\Theta)$ / mean over $\Theta$")
     ax.legend(fontsize=8)
     ax.set_title(title)
     fig.tight_layout()
@@ -266,14 +271,21 @@ def plot_structure(out, sr, summary, title):
     peak = before[-1]["theta_peak"]
     theta = 45 if abs(peak - 45) <= abs(peak - 135) else 135
     radius = sr["circle_radius"][-1]
-    image = [[float("nan") if v is None else v for v in r[f"profile_{theta}"]] for r in prof]
+    # Each row over its own mean: the rolling speeds grow by orders of
+    # magnitude towards failure, the band is where a row stands out.
+    image = []
+    for r in prof:
+        row = [float("nan") if v is None else v for v in r[f"profile_{theta}"]]
+        filled = [v for v in row if v == v]
+        mean = sum(filled) / len(filled) if filled else 0.0
+        image.append([v / mean if mean > 0 else float("nan") for v in row])
     loads = [r["f_over_f0"] for r in prof]
     fig, ax = plt.subplots(figsize=(6, 5))
     bins = len(image[0])
     xs = [-radius + 2 * radius * b / bins for b in range(bins + 1)]
     ys = [loads[0]] + [0.5 * (a + b) for a, b in zip(loads, loads[1:])] + [loads[-1]]
-    mesh = ax.pcolormesh(xs, ys, image, shading="flat", cmap="viridis")
-    fig.colorbar(mesh, ax=ax, label=r"mean $v_r$ per bin")
+    mesh = ax.pcolormesh(xs, ys, image, shading="flat", cmap="viridis", vmin=0.0, vmax=3.0)
+    fig.colorbar(mesh, ax=ax, label=r"mean $v_r$ per bin / mean over the bins")
     if f_fail:
         ax.axhline(f_fail, color="w", ls="--", lw=0.8)
     ax.set_xlabel(f"position along the line at {theta} deg (across the band) [L]")
