@@ -227,6 +227,7 @@ fn print_schema() {
         schema_of::<Alert>(),
         schema_of::<RunDescription>(),
         schema_of::<StiffnessReport>(),
+        schema_of::<StructureReport>(),
         schema_of::<Clock>(),
         schema_of::<DiagnosticArray>(),
         schema_of::<DiagnosticStatus>(),
