@@ -8,7 +8,7 @@
 # stiffness.max_grains = 4096, one stiffness analysis (worker thread, newest
 # wins; the sparse solve at this N takes seconds, so it skips some). At
 # most 2 snapshots per wall-clock second: one is ~0.6 MB (N = 16384: 2.4 MB)
-# and the structure report of one costs the analyzer's main thread a few ms,
+# and the structure report of one costs the analyzer's main thread ~15 ms,
 # so 2 Hz bounds the DDS traffic (~1.2 MB/s) and the analysis load whatever
 # the simulator's speed; when the simulation runs faster than 1 T per second
 # the cap thins the reports to >= 0.5 T apart (still below 1 T while the

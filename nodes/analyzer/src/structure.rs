@@ -3,9 +3,10 @@
 //! snapshot at t >= 0, then per report the local sliding and its change, the
 //! clustering test, triangles in and out of the band found by the rolling
 //! profile, nu, the number of bands, the Mohr-Coulomb angle and the
-//! correlation of local sliding and rolling. It runs on the main thread: for
-//! N <= 4096 one report costs a few milliseconds (180 projections of the
-//! contacts in the circle), far below the snapshot period.
+//! correlation of local sliding and rolling. It runs on the main thread: one
+//! report costs ~15 ms at N = 4096 (60 ms at 16384; `cargo bench -p
+//! granular-analysis --bench structure`), mostly the 180 projections of the
+//! contacts in the circle, well below the snapshot rate caps.
 
 use granular_analysis::structure::{
     local_fields, mohr_coulomb_angle, pearson, rolling_velocity, triangles, Band, BandProfile,
