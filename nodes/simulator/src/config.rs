@@ -210,7 +210,7 @@ pub fn declarations() -> Declarations {
         "sim time between Observables and ParticleStates during preparation (t < 0); 0: none",
     )
     .at_least(0.0);
-    d.float("command_timeout_s", 10.0, "s", "lockstep: wall-clock wait for a command before the run pauses (says so on /rosout, resumes at the same step when a command comes; 0: never pauses); free: after this long without commands the wall forces are held (rates set to 0)").at_least(0.0);
+    d.float("command_timeout_s", 60.0, "s", "lockstep: wall-clock wait for a command before the run pauses (says so on /rosout, resumes at the same step when a command comes; 0: never pauses); free: after this long without commands the wall forces are held (rates set to 0)").at_least(0.0);
     d.float("pause_limit_s", 0.0, "s", "lockstep: stop with status 3 after paused this long; 0: stay paused until a controller answers or shutdown").at_least(0.0);
     d.optional_float(
         "t_end",
