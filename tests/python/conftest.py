@@ -19,6 +19,7 @@ import json
 import os
 import queue
 import random
+import signal
 import subprocess
 import sys
 import threading
@@ -258,3 +259,35 @@ def binaries():
             exes[m["target"]["name"]] = Path(m["executable"])
     assert {"simulator", "loader", "analyzer", "dem"} <= exes.keys(), exes
     return exes
+
+
+# ---------------------------------------------------------------- run.sh
+def run_sh(ros, config, out, ns, *params, timeout, linger=2.0, until=None):
+    """Runs `scripts/run.sh CONFIG --out OUT --ns NS --margin 2 --timeout T
+    PARAMS...` on the `ros` fixture's domain, spinning its executor meanwhile,
+    then `linger` seconds more (or until `until()`) for the last samples.
+    run.sh overrunning by a minute is ended with SIGTERM (it stops its nodes).
+    Returns (returncode, output); the output's tail goes to stderr."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(ros.domain))
+    cmd = ["bash", str(REPO / "scripts/run.sh"), config, "--out", str(out), "--ns", ns,
+           "--margin", "2", "--timeout", str(timeout), *params]
+    proc = subprocess.Popen(cmd, cwd=REPO, env=env, stdin=subprocess.DEVNULL,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    output = []
+    threading.Thread(target=lambda: output.extend(proc.stdout), daemon=True).start()
+    try:
+        ros.spin_until(lambda: proc.poll() is not None, timeout + 60, "run.sh to finish")
+        deadline = time.monotonic() + linger
+        while time.monotonic() < deadline and not (until is not None and until()):
+            ros.executor.spin_once(timeout_sec=0.05)
+    finally:
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGTERM)
+            try:
+                proc.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait(timeout=5)
+    text = "".join(output)
+    sys.stderr.write(text[-4000:])
+    return proc.returncode, text

@@ -9,9 +9,6 @@ namespace, and checks the files the run writes.
 
 import csv
 import json
-import os
-import signal
-import subprocess
 import sys
 import time
 import uuid
@@ -19,7 +16,7 @@ import uuid
 import pytest
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from conftest import REPO
+from conftest import run_sh
 
 from granular_msgs.msg import Alert
 
@@ -40,7 +37,7 @@ ALPHA = 5e-3  # ~4x the thesis rate for N <= 100: failure at t ~ 300, under a mi
 RUN_TIMEOUT_S = 240
 
 
-def test_run_sh_reaches_failure_and_writes_the_files(ros, domain_id, tmp_path):
+def test_run_sh_reaches_failure_and_writes_the_files(ros, tmp_path):
     ns = f"/t_{uuid.uuid4().hex[:8]}"
     out = tmp_path / "run"
     node = ros.node("alert_listener")
@@ -49,37 +46,13 @@ def test_run_sh_reaches_failure_and_writes_the_files(ros, domain_id, tmp_path):
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
     node.create_subscription(Alert, f"{ns}/alerts", alerts.append, qos)
 
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
-    cmd = [
-        "bash", str(REPO / "scripts/run.sh"), "config/biaxial_16.yaml",
-        "--out", str(out), "--ns", ns, "--margin", "2", "--timeout", str(RUN_TIMEOUT_S),
-        "-p", f"loader.alpha:={ALPHA}",
-    ]
     started = time.monotonic()
-    proc = subprocess.Popen(cmd, cwd=REPO, env=env, stdin=subprocess.DEVNULL,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    output = []
-    try:
-        import threading
-        threading.Thread(target=lambda: output.extend(proc.stdout), daemon=True).start()
-        ros.spin_until(lambda: proc.poll() is not None, RUN_TIMEOUT_S + 60, "run.sh to finish")
-        # Alerts published just before the analyzer exited.
-        deadline = time.monotonic() + 5
-        while time.monotonic() < deadline and not any(a.kind == "failure" for a in alerts):
-            ros.executor.spin_once(timeout_sec=0.05)
-    finally:
-        if proc.poll() is None:
-            # run.sh stops its nodes on SIGTERM (one SIGINT each) before it exits.
-            proc.send_signal(signal.SIGTERM)
-            try:
-                proc.wait(timeout=30)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait(timeout=5)
+    # Alerts published just before the analyzer exited: wait for the failure one.
+    rc, text = run_sh(ros, "config/biaxial_16.yaml", out, ns, "-p", f"loader.alpha:={ALPHA}",
+                      timeout=RUN_TIMEOUT_S, linger=5.0,
+                      until=lambda: any(a.kind == "failure" for a in alerts))
     elapsed = time.monotonic() - started
-    text = "".join(output)
-    sys.stderr.write(text[-4000:])
-    assert proc.returncode == 0, f"run.sh exited with {proc.returncode}:\n{text[-3000:]}"
+    assert rc == 0, f"run.sh exited with {rc}:\n{text[-3000:]}"
 
     for name in ["summary.json", "timeseries.csv", "alerts.jsonl", "final_packing.json",
                  "stress_strain.png", "ekin.png", "sliding.png", "final_packing.png"]:

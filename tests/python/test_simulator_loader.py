@@ -14,10 +14,8 @@
 Small runs: N = 16, preparation from t = -2 (about a second each).
 """
 
-import json
 import os
 import subprocess
-import sys
 import time
 from pathlib import Path
 

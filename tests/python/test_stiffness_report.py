@@ -13,19 +13,13 @@ Reports are keyed by step (duplicates tolerated).
 import csv
 import json
 import math
-import os
-import signal
 import statistics
-import subprocess
-import sys
-import threading
-import time
 import uuid
 
 import pytest
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-from conftest import REPO
+from conftest import run_sh
 
 from granular_msgs.msg import StiffnessReport
 
@@ -34,7 +28,7 @@ RUN_TIMEOUT_S = 180
 TRIGGERS = {"instability", "null_mode", "ambushed", None}
 
 
-def test_stiffness_reports_over_dds(ros, domain_id, tmp_path):
+def test_stiffness_reports_over_dds(ros, tmp_path):
     ns = f"/t_{uuid.uuid4().hex[:8]}"
     out = tmp_path / "run"
     node = ros.node("stiffness_listener")
@@ -42,30 +36,9 @@ def test_stiffness_reports_over_dds(ros, domain_id, tmp_path):
     node.create_subscription(
         StiffnessReport, f"{ns}/stiffness", lambda m: reports.setdefault(m.step, m),
         QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
-    cmd = ["bash", str(REPO / "scripts/run.sh"), "config/biaxial_16.yaml", "--out", str(out),
-           "--ns", ns, "--margin", "2", "--timeout", str(RUN_TIMEOUT_S),
-           "-p", f"loader.alpha:={ALPHA}"]
-    proc = subprocess.Popen(cmd, cwd=REPO, env=env, stdin=subprocess.DEVNULL,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    output = []
-    threading.Thread(target=lambda: output.extend(proc.stdout), daemon=True).start()
-    try:
-        ros.spin_until(lambda: proc.poll() is not None, RUN_TIMEOUT_S + 60, "run.sh to finish")
-        end = time.monotonic() + 2
-        while time.monotonic() < end:
-            ros.executor.spin_once(timeout_sec=0.05)
-    finally:
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGTERM)
-            try:
-                proc.wait(timeout=30)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait(timeout=5)
-        text = "".join(output)
-        sys.stderr.write(text[-2000:])
-    assert proc.returncode == 0, text[-3000:]
+    rc, text = run_sh(ros, "config/biaxial_16.yaml", out, ns, "-p", f"loader.alpha:={ALPHA}",
+                      timeout=RUN_TIMEOUT_S)
+    assert rc == 0, text[-3000:]
 
     summary = json.loads((out / "summary.json").read_text())
     with open(out / "stiffness.csv") as f:

@@ -15,18 +15,12 @@ tolerated).
 import csv
 import json
 import math
-import os
-import signal
-import subprocess
-import sys
-import threading
-import time
 import uuid
 
 import pytest
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-from conftest import REPO
+from conftest import run_sh
 
 from granular_msgs.msg import StructureReport
 
@@ -42,7 +36,7 @@ def sums_near(sigma, centre):
     return sum(sigma[(centre + d) % 180] for d in range(-15, 16))
 
 
-def test_structure_reports_over_dds(ros, domain_id, tmp_path):
+def test_structure_reports_over_dds(ros, tmp_path):
     ns = f"/t_{uuid.uuid4().hex[:8]}"
     out = tmp_path / "run"
     node = ros.node("structure_listener")
@@ -50,31 +44,10 @@ def test_structure_reports_over_dds(ros, domain_id, tmp_path):
     node.create_subscription(
         StructureReport, f"{ns}/structure", lambda m: reports.setdefault(m.step, m),
         QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
-    cmd = ["bash", str(REPO / "scripts/run.sh"), "config/biaxial_16.yaml", "--out", str(out),
-           "--ns", ns, "--margin", "2", "--timeout", str(RUN_TIMEOUT_S),
-           "-p", f"loader.alpha:={ALPHA}", "-p", f"analyzer.structure.period:={PERIOD}",
-           "-p", "analyzer.stiffness.enabled:=false"]
-    proc = subprocess.Popen(cmd, cwd=REPO, env=env, stdin=subprocess.DEVNULL,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    output = []
-    threading.Thread(target=lambda: output.extend(proc.stdout), daemon=True).start()
-    try:
-        ros.spin_until(lambda: proc.poll() is not None, RUN_TIMEOUT_S + 60, "run.sh to finish")
-        end = time.monotonic() + 2
-        while time.monotonic() < end:
-            ros.executor.spin_once(timeout_sec=0.05)
-    finally:
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGTERM)
-            try:
-                proc.wait(timeout=30)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait(timeout=5)
-        text = "".join(output)
-        sys.stderr.write(text[-2000:])
-    assert proc.returncode == 0, text[-3000:]
+    rc, text = run_sh(ros, "config/biaxial_16.yaml", out, ns, "-p", f"loader.alpha:={ALPHA}",
+                      "-p", f"analyzer.structure.period:={PERIOD}",
+                      "-p", "analyzer.stiffness.enabled:=false", timeout=RUN_TIMEOUT_S)
+    assert rc == 0, text[-3000:]
 
     summary = json.loads((out / "summary.json").read_text())
     with open(out / "structure.csv") as f:
