@@ -60,7 +60,9 @@ def test_example_holds_at_first_precursor(ros, processes, binaries):
     t_hold = first_hold()
     # Not before the precursor alert was sent (the failure alert at t = 1 is ignored) ...
     assert t_alert <= t_hold <= t_second, (t_alert, t_hold, t_second)
-    f0 = forces[0][1][0]
+    # The simulator's default f0 (SMALL_RUN keeps it); the probe may have
+    # matched only after the state at t = 0 was published.
+    f0 = 0.8
     for t, f in forces:
         if t <= t_hold:   # ... linear until then, as commanded (the walls report f(t)) ...
             assert abs(f[0] - (f0 + ALPHA * t)) < 1e-9 and f[0] == f[1], (t, f)
