@@ -4,6 +4,9 @@
 //! * `../../msgs/msg/*.msg`: our interface package `granular_msgs`, the single
 //!   source of truth shared with the colcon/rosidl build used by rclpy;
 //!   generated into module `msg`.
+//! * `../../msgs/srv/*.srv`: its services, generated into module `srv`: for
+//!   `X.srv` the structs `XRequest` and `XResponse` and a marker `X`
+//!   implementing `crate::RosService`.
 //! * `vendor/<package>/msg/*.msg`: standard ROS 2 messages copied verbatim from
 //!   the ROS 2 Kilted wheels (builtin_interfaces, std_msgs, rosgraph_msgs,
 //!   diagnostic_msgs); each generated into a module named after its package.
@@ -137,14 +140,25 @@ struct Message {
     text: String,
 }
 
+/// A ROS 2 service: its request and response messages.
+struct Service {
+    package: String,
+    name: String,
+    request: Message,
+    response: Message,
+    text: String,
+}
+
 type Result<T> = std::result::Result<T, String>;
 
 fn main() {
     let manifest = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").unwrap());
     let msgs_dir = manifest.join("../../msgs/msg");
+    let srv_dir = manifest.join("../../msgs/srv");
     let vendor = manifest.join("vendor");
     println!("cargo:rerun-if-changed=build.rs");
     println!("cargo:rerun-if-changed={}", msgs_dir.display());
+    println!("cargo:rerun-if-changed={}", srv_dir.display());
     println!("cargo:rerun-if-changed={}", vendor.display());
 
     let mut packages = vec![Package {
@@ -165,7 +179,7 @@ fn main() {
         });
     }
 
-    match generate(&packages) {
+    match generate(&packages, &srv_dir) {
         Ok(code) => {
             let out = PathBuf::from(std::env::var("OUT_DIR").unwrap()).join("generated.rs");
             fs::write(&out, code).unwrap_or_else(|e| panic!("writing {}: {e}", out.display()));
@@ -178,7 +192,7 @@ fn main() {
     }
 }
 
-fn generate(packages: &[Package]) -> Result<String> {
+fn generate(packages: &[Package], srv_dir: &Path) -> Result<String> {
     // Parse everything first so that nested types can be checked.
     let mut parsed: Vec<(&Package, Vec<Message>)> = Vec::new();
     let mut known: BTreeMap<(String, String), String> = BTreeMap::new();
@@ -231,14 +245,94 @@ fn generate(packages: &[Package]) -> Result<String> {
         .unwrap();
         for m in msgs {
             let full = full_definition(m, &by_name)?;
-            emit_message(&mut out, m, &known, is_copy(m, &by_name), &full)?;
+            emit_message(&mut out, m, &known, is_copy(m, &by_name), Some(&full))?;
         }
         writeln!(out, "}}").unwrap();
     }
+
+    // Services of granular_msgs (msgs/srv/*.srv), module `srv`.
+    let mut files: Vec<PathBuf> = fs::read_dir(srv_dir)
+        .map_err(|e| format!("reading {}: {e}", srv_dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "srv"))
+        .collect();
+    files.sort();
+    let services = files
+        .iter()
+        .map(|f| parse_service("granular_msgs", f))
+        .collect::<Result<Vec<_>>>()?;
+    writeln!(out, "\n/// Services of the ROS 2 package `granular_msgs`.").unwrap();
+    writeln!(out, "pub mod srv {{").unwrap();
+    writeln!(
+        out,
+        "    /// ROS names (`package/srv/Type`) of all services in this module.\n    \
+         pub const TYPE_NAMES: &[&str] = &[{}];",
+        services
+            .iter()
+            .map(|s| format!("{:?}", format!("{}/srv/{}", s.package, s.name)))
+            .collect::<Vec<_>>()
+            .join(", ")
+    )
+    .unwrap();
+    for s in &services {
+        emit_service(&mut out, s, &known, &by_name)?;
+    }
+    writeln!(out, "}}").unwrap();
     Ok(out)
 }
 
+/// A service's request and response structs and a marker type implementing
+/// `crate::RosService`.
+fn emit_service(
+    out: &mut String,
+    s: &Service,
+    known: &BTreeMap<(String, String), String>,
+    by_name: &BTreeMap<(String, String), &Message>,
+) -> Result<()> {
+    for m in [&s.request, &s.response] {
+        emit_message(out, m, known, is_copy(m, by_name), None)?;
+    }
+    writeln!(out).unwrap();
+    doc_lines(out, "    ", &s.request.doc);
+    if !s.request.doc.is_empty() {
+        writeln!(out, "    ///").unwrap();
+    }
+    writeln!(
+        out,
+        "    /// ROS 2 service `{}/srv/{}`: [`{}`] answered by [`{}`].",
+        s.package, s.name, s.request.name, s.response.name
+    )
+    .unwrap();
+    writeln!(out, "    #[derive(Debug, Clone, Copy, PartialEq, Default)]").unwrap();
+    writeln!(out, "    pub struct {};", s.name).unwrap();
+    writeln!(out, "\n    impl crate::RosService for {} {{", s.name).unwrap();
+    writeln!(out, "        type Request = {};", s.request.name).unwrap();
+    writeln!(out, "        type Response = {};", s.response.name).unwrap();
+    writeln!(
+        out,
+        "        const PACKAGE: &'static str = {:?};",
+        s.package
+    )
+    .unwrap();
+    writeln!(out, "        const NAME: &'static str = {:?};", s.name).unwrap();
+    writeln!(
+        out,
+        "        const DEFINITION: &'static str = {:?};",
+        s.text
+    )
+    .unwrap();
+    writeln!(out, "    }}").unwrap();
+    Ok(())
+}
+
 fn parse_file(package: &str, path: &Path) -> Result<Message> {
+    let name = interface_name(path)?;
+    let text = fs::read_to_string(path).map_err(|e| format!("reading {}: {e}", path.display()))?;
+    parse_text(package, name, &text, path, 0)
+}
+
+/// The CamelCase type name of an interface file (its stem).
+fn interface_name(path: &Path) -> Result<String> {
     let name = path
         .file_stem()
         .and_then(|s| s.to_str())
@@ -248,25 +342,62 @@ fn parse_file(package: &str, path: &Path) -> Result<Message> {
         || !name.chars().all(|c| c.is_ascii_alphanumeric())
     {
         return Err(format!(
-            "{}: message names must be CamelCase",
+            "{}: interface names must be CamelCase",
             path.display()
         ));
     }
+    Ok(name)
+}
+
+/// A `.srv` file: request and response, separated by a line `---`, each
+/// parsed as a message (`NameRequest`, `NameResponse`).
+fn parse_service(package: &str, path: &Path) -> Result<Service> {
+    let name = interface_name(path)?;
     let text = fs::read_to_string(path).map_err(|e| format!("reading {}: {e}", path.display()))?;
+    let lines: Vec<&str> = text.lines().collect();
+    let sep = lines
+        .iter()
+        .position(|l| l.trim() == "---")
+        .ok_or_else(|| {
+            format!(
+                "{}: no `---` line between request and response",
+                path.display()
+            )
+        })?;
+    let request = lines[..sep].join("\n") + "\n";
+    let response = lines[sep + 1..].join("\n") + "\n";
+    Ok(Service {
+        request: parse_text(package, format!("{name}Request"), &request, path, 0)?,
+        response: parse_text(package, format!("{name}Response"), &response, path, sep + 1)?,
+        name,
+        package: package.to_string(),
+        text,
+    })
+}
+
+/// Parses message text; `first_line` is the 0-based line of `text` in `path`
+/// (for error locations).
+fn parse_text(
+    package: &str,
+    name: String,
+    text: &str,
+    path: &Path,
+    first_line: usize,
+) -> Result<Message> {
     let mut msg = Message {
         package: package.to_string(),
         name,
         doc: Vec::new(),
         fields: Vec::new(),
         constants: Vec::new(),
-        text: text.clone(),
+        text: text.to_string(),
     };
     // Comments before the first blank line at the top of the file document the
     // message; later comment blocks document the field or constant below them.
     let mut in_header = true;
     let mut pending: Vec<String> = Vec::new();
     for (lineno, raw) in text.lines().enumerate() {
-        let at = || format!("{}:{}", path.display(), lineno + 1);
+        let at = || format!("{}:{}", path.display(), first_line + lineno + 1);
         let line = raw.trim();
         if line.is_empty() {
             if in_header && !pending.is_empty() {
@@ -580,19 +711,25 @@ fn emit_message(
     m: &Message,
     known: &BTreeMap<(String, String), String>,
     copy: bool,
-    full_definition: &str,
+    full_definition: Option<&str>,
 ) -> Result<()> {
-    let ctx = |e: String| format!("{}/msg/{}: {e}", m.package, m.name);
+    let ctx = |e: String| format!("{}/{}: {e}", m.package, m.name);
     writeln!(out).unwrap();
     doc_lines(out, "    ", &m.doc);
     if !m.doc.is_empty() {
         writeln!(out, "    ///").unwrap();
     }
-    writeln!(
-        out,
-        "    /// ROS 2 type `{}/msg/{}`; fields in `.msg` order (CDR layout).",
-        m.package, m.name
-    )
+    match full_definition {
+        Some(_) => writeln!(
+            out,
+            "    /// ROS 2 type `{}/msg/{}`; fields in `.msg` order (CDR layout).",
+            m.package, m.name
+        ),
+        None => writeln!(
+            out,
+            "    /// Half of a ROS 2 service (`.srv`); fields in `.srv` order (CDR layout)."
+        ),
+    }
     .unwrap();
     writeln!(
         out,
@@ -632,6 +769,10 @@ fn emit_message(
     }
 
     writeln!(out, "\n    impl ::ros2_client::Message for {} {{}}", m.name).unwrap();
+    // Service halves are not topic types: no RosMessage (ros_type would lie).
+    let Some(full_definition) = full_definition else {
+        return Ok(());
+    };
     writeln!(out, "\n    impl crate::RosMessage for {} {{", m.name).unwrap();
     writeln!(
         out,

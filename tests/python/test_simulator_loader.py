@@ -9,7 +9,9 @@
 - a bad params file makes the simulator exit 2 naming file and key;
 - an invalid command (NaN) is rejected and the run goes on with the last
   valid one;
-- free mode applies a command extrapolated by its rate.
+- free mode applies a command extrapolated by its rate;
+- the save_state service saves the state on request (and refuses a path it
+  cannot write, the run going on); a run resumed from it continues bit for bit.
 
 Small runs: N = 16, preparation from t = -2 (about a second each).
 """
@@ -23,6 +25,7 @@ import pytest
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from granular_msgs.msg import Observables, RunDescription, WallCommand, Walls
+from granular_msgs.srv import SaveState
 from rcl_interfaces.msg import Log
 from rosgraph_msgs.msg import Clock
 
@@ -312,6 +315,68 @@ def test_resumed_state_continues_as_the_uninterrupted_run(ros, processes, binari
     assert again[0][1] >= 1.5 and len(again) > 10
     assert again == whole
     assert resumed.run[0].n == 16
+
+
+class SavingController(Controller):
+    """A Controller that, at the first state with t >= `at`, holds its answer
+    and first calls ~/save_state with each of `paths` in turn, then answers."""
+
+    def __init__(self, ros, protocol, at, paths):
+        super().__init__(ros, protocol)
+        self.client = self.node.create_client(SaveState, "/simulator/save_state")
+        self.at, self.paths = at, list(paths)
+        self.responses, self.pending, self.held = [], False, None
+
+    def on_walls(self, w):
+        if w.time >= self.at and len(self.responses) < len(self.paths):
+            self.walls.append(w)
+            self.held = self.held or w
+            # Lockstep re-sends the state each second: retry until discovered.
+            if not self.pending and self.client.service_is_ready():
+                self.pending = True
+                req = SaveState.Request(path=str(self.paths[len(self.responses)]))
+                self.client.call_async(req).add_done_callback(self.on_saved)
+            return
+        super().on_walls(w)
+
+    def on_saved(self, future):
+        self.responses.append(future.result())
+        self.pending = False
+        if len(self.responses) < len(self.paths):
+            req = SaveState.Request(path=str(self.paths[len(self.responses)]))
+            self.pending = True
+            self.client.call_async(req).add_done_callback(self.on_saved)
+        else:
+            super().on_walls(self.held)
+
+
+def test_save_state_service_saves_on_request_and_resumes(ros, processes, binaries, tmp_path):
+    """Mid-loading, an rclpy client asks ~/save_state first for a path it
+    cannot write (refused with the reason, the run goes on) and then for a
+    good one, while lockstep holds the state: the response names the held
+    step, and a run resumed from the file continues bit for bit as this one."""
+    state = tmp_path / "on_request.bin"
+    bad = tmp_path / "no_such_dir" / "state.bin"
+    ctl = SavingController(ros, force_step, at=1.5, paths=[bad, state])
+    sim = start(processes, binaries, ros.domain, "simulator", *SMALL_RUN, "-p", "t_end:=3.0")
+    rc = wait_exit(ros, sim, 90)
+    assert rc == 0, "".join(sim.stderr_tail)
+    refused, saved = ctl.responses
+    assert not refused.success and str(bad) in refused.message, refused
+    assert saved.success and saved.message == "", saved
+    assert saved.path == str(state) and state.exists()
+    assert (saved.step, saved.time) == (ctl.held.step, ctl.held.time)
+    assert (refused.step, refused.time) == (saved.step, saved.time)
+    key = lambda w: (w.step, w.time, list(w.position), list(w.velocity),  # noqa: E731
+                     list(w.contact_force), list(w.applied_force), w.deviatoric_strain)
+    whole = [key(w) for w in ctl.states() if w.step >= saved.step]
+    assert whole[-1][1] >= 3.0 - 1e-9  # the run went on to t_end after the refusal
+    ctl.close(ros)
+    resumed, _ = run_controlled(ros, processes, binaries, force_step, t_end=3.0,
+                                extra=("-p", f"resume_file:={state}"))
+    again = [key(w) for w in resumed.states() if w.time >= 0]
+    assert again[0][0] == saved.step and len(again) > 10
+    assert again == whole
 
 
 def test_bad_resume_file_exits_2(tmp_path, binaries, domain_id):

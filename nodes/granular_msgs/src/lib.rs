@@ -6,6 +6,7 @@
 //! | module | ROS package | source |
 //! |---|---|---|
 //! | [`msg`] | `granular_msgs` | `msgs/msg/*.msg` (repo root) |
+//! | [`srv`] | `granular_msgs` services | `msgs/srv/*.srv` (repo root) |
 //! | [`builtin_interfaces`] | `builtin_interfaces` | `vendor/` (copied from ROS 2 Kilted) |
 //! | [`std_msgs`] | `std_msgs` (Header only) | `vendor/` |
 //! | [`rosgraph_msgs`] | `rosgraph_msgs` (Clock) | `vendor/` |
@@ -36,7 +37,7 @@
 //! length L, force p L, energy p L^2, time L sqrt(rho/p) (2D; 3D in the docs).
 //! Arrays of vectors are flattened row-major (`k * dim + c`).
 
-use ros2_client::{MessageTypeName, Name, QosProfile};
+use ros2_client::{MessageTypeName, Name, QosProfile, ServiceTypeName};
 
 include!(concat!(env!("OUT_DIR"), "/generated.rs"));
 
@@ -65,6 +66,31 @@ pub trait RosMessage: ros2_client::Message + Clone + Default + 'static {
     /// The ROS 2 type string, e.g. `"granular_msgs/msg/WallCommand"` (as rclpy prints it).
     fn ros_type() -> String {
         format!("{}/msg/{}", Self::PACKAGE, Self::NAME)
+    }
+}
+
+/// A generated ROS 2 service: request and response types and the names
+/// ros2-client needs (`create_server` / `create_client`).
+pub trait RosService: 'static {
+    /// The request message (`X_Request` in rosidl's naming).
+    type Request: ros2_client::Message + Clone + Default + 'static;
+    /// The response message (`X_Response`).
+    type Response: ros2_client::Message + Clone + Default + 'static;
+    /// ROS package, e.g. `"granular_msgs"`.
+    const PACKAGE: &'static str;
+    /// Service name within the package, e.g. `"SaveState"`.
+    const NAME: &'static str;
+    /// The `.srv` text the types were generated from.
+    const DEFINITION: &'static str;
+
+    /// The service type name ros2-client needs to create a server or client.
+    fn type_name() -> ServiceTypeName {
+        ServiceTypeName::new(Self::PACKAGE, Self::NAME)
+    }
+
+    /// The ROS 2 type string, e.g. `"granular_msgs/srv/SaveState"`.
+    fn ros_type() -> String {
+        format!("{}/srv/{}", Self::PACKAGE, Self::NAME)
     }
 }
 
@@ -170,7 +196,14 @@ pub fn create_topic<M: RosMessage>(
     name: &str,
     qos: &QosProfile,
 ) -> Result<ros2_client::dds::rustdds::Topic, Error> {
-    let name = if let Some(abs) = name.strip_prefix('/') {
+    node.create_topic(&ros_name(name)?, M::type_name(), qos)
+        .map_err(|e| Error::Create(format!("{e:?}")))
+}
+
+/// A topic or service name as ros2-client wants it: `/a/b/c` becomes
+/// namespace `/a/b` and base `c`; a relative name stays relative.
+pub fn ros_name(name: &str) -> Result<Name, Error> {
+    if let Some(abs) = name.strip_prefix('/') {
         let (ns, base) = match abs.rsplit_once('/') {
             Some((ns, base)) => (format!("/{ns}"), base),
             None => ("/".to_string(), abs),
@@ -179,9 +212,13 @@ pub fn create_topic<M: RosMessage>(
     } else {
         Name::new("", name)
     }
-    .map_err(|e| Error::Name(format!("{name:?}: {e:?}")))?;
-    node.create_topic(&name, M::type_name(), qos)
-        .map_err(|e| Error::Create(format!("{e:?}")))
+    .map_err(|e| Error::Name(format!("{name:?}: {e:?}")))
+}
+
+/// Reliable, volatile, keep last 10: rmw's default QoS for services
+/// (`rmw_qos_profile_services_default`), what rclpy clients use.
+pub fn service_qos() -> QosProfile {
+    qos::reliable(10)
 }
 
 impl builtin_interfaces::Time {
@@ -357,6 +394,38 @@ mod tests {
                 ..Default::default()
             }],
         });
+    }
+
+    #[test]
+    fn save_state_service_types() {
+        use crate::srv::{SaveState, SaveStateRequest, SaveStateResponse};
+        assert_eq!(SaveState::ros_type(), "granular_msgs/srv/SaveState");
+        assert_eq!(srv::TYPE_NAMES, ["granular_msgs/srv/SaveState"]);
+        assert!(SaveState::DEFINITION.contains("\n---\n"));
+        // CDR layout of the response: bool, then (aligned) the string, the
+        // second string, u64 and f64 in .srv order.
+        let r = SaveStateResponse {
+            success: true,
+            message: String::new(),
+            path: "/s".into(),
+            step: 5,
+            time: 0.5,
+        };
+        let bytes = cdr_encoding::to_vec::<_, LittleEndian>(&r).unwrap();
+        let mut want = vec![1u8, 0, 0, 0];
+        want.extend([1, 0, 0, 0, 0]); // "" = length 1 + NUL
+        want.extend([0, 0, 0]); // align 4
+        want.extend([3, 0, 0, 0, b'/', b's', 0]);
+        want.extend([0; 5]); // offset 19: align 8
+        want.extend(5u64.to_le_bytes());
+        want.extend(0.5f64.to_le_bytes());
+        assert_eq!(bytes, want);
+        let q = SaveStateRequest { path: "x".into() };
+        let (back, _) = cdr_encoding::from_bytes::<SaveStateRequest, LittleEndian>(
+            &cdr_encoding::to_vec::<_, LittleEndian>(&q).unwrap(),
+        )
+        .unwrap();
+        assert_eq!(back, q);
     }
 
     #[test]

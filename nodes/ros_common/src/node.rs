@@ -4,8 +4,10 @@
 
 use crate::args::{LogLevel, RosArgs};
 use crate::params::{Declarations, ParamError, Params};
-use granular_msgs::RosMessage;
-use ros2_client::{NodeName, NodeOptions, Publisher, QosProfile, RosoutRaw, Subscription};
+use granular_msgs::{RosMessage, RosService};
+use ros2_client::{
+    NodeName, NodeOptions, Publisher, QosProfile, RosoutRaw, Server, ServiceMapping, Subscription,
+};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
@@ -239,6 +241,23 @@ impl RosNode {
         let full = self.resolve_topic(name);
         let topic = granular_msgs::create_topic::<M>(&self.node, &full, &qos)?;
         Ok(self.node.create_subscription::<M>(&topic, Some(qos))?)
+    }
+
+    /// A server of service `S` on `name` (resolved like a topic, so `~/x` is
+    /// under the node). Mapping `Enhanced`: the request/reply correlation of
+    /// Fast DDS, rclpy's RMW here (shared/ros2-python.md).
+    pub fn server<S: RosService>(
+        &mut self,
+        name: &str,
+    ) -> Result<Server<S::Request, S::Response>, BoxError> {
+        let full = granular_msgs::ros_name(&self.resolve_topic(name))?;
+        Ok(self.node.create_server::<S::Request, S::Response>(
+            ServiceMapping::Enhanced,
+            &full,
+            &S::type_name(),
+            granular_msgs::service_qos(),
+            granular_msgs::service_qos(),
+        )?)
     }
 
     /// Waits (polling the match count) until `publisher` has a subscriber,

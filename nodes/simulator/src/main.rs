@@ -12,6 +12,7 @@ mod commands;
 mod config;
 mod convert;
 mod diagnostics;
+mod save_service;
 
 use commands::{Limits, Reason, Schedule};
 use config::{Config, SyncMode};
@@ -27,6 +28,7 @@ use granular_msgs::rosgraph_msgs::Clock;
 use granular_msgs::{msg, topics};
 use granular_ros::{qos, RosNode, Startup};
 use ros2_client::Publisher;
+use save_service::SaveService;
 use std::sync::mpsc::{Receiver, RecvTimeoutError};
 use std::time::{Duration, Instant};
 
@@ -128,6 +130,7 @@ struct Node {
     commands: Receiver<WallCommand>,
     schedule: Schedule,
     diagnostics: Diagnostics,
+    save: SaveService,
     stats: Stats,
 }
 
@@ -158,6 +161,7 @@ impl Node {
             ros.name.fully_qualified_name(),
             Duration::from_secs_f64(cfg.diagnostics_period_s),
         )?;
+        let save = SaveService::new(&mut ros)?;
         Ok(Node {
             ros,
             cfg,
@@ -165,6 +169,7 @@ impl Node {
             commands,
             schedule: Schedule::default(),
             diagnostics,
+            save,
             stats: Stats::default(),
         })
     }
@@ -277,6 +282,7 @@ impl Node {
                     }
                 }
             }
+            self.save.serve(&sim);
             if snapshot_cadence.due(t, eps) {
                 self.publish_snapshot(&sim);
                 snapshots += 1;
@@ -316,7 +322,7 @@ impl Node {
             }
 
             match cfg.sync_mode {
-                SyncMode::Lockstep => match self.wait_for_command(t, &walls) {
+                SyncMode::Lockstep => match self.wait_for_command(&sim, &walls) {
                     Wait::Released => {}
                     Wait::Shutdown => {
                         log.info(format!("shutdown requested at t = {t:.4}"));
@@ -403,6 +409,7 @@ impl Node {
         let log = self.ros.log.clone();
         let shutdown = self.ros.shutdown_flag();
         let pubs = &self.pubs;
+        let save = &self.save;
         let f0 = cfg.sim.f0;
         preparation::finish(&cfg.sim, sim, prep_report, chunk, |sim| {
             let t = sim.time();
@@ -426,6 +433,11 @@ impl Node {
                     elapsed * (1.0 - done) / done.max(1e-9)
                 ));
             }
+            save.refuse(
+                "preparing: states can be saved from t = 0 on (use save_state for the prepared state)",
+                sim.step_count(),
+                t,
+            );
             !shutdown.load(std::sync::atomic::Ordering::Relaxed)
         })
         .map(|(sim, _)| sim)
@@ -492,7 +504,8 @@ impl Node {
     /// or came back. After `command_timeout_s` the run is paused (and says
     /// so); it resumes at the same step when a command comes, or stops after
     /// `pause_limit_s` more.
-    fn wait_for_command(&mut self, t: f64, walls: &Walls) -> Wait {
+    fn wait_for_command(&mut self, sim: &Simulation, walls: &Walls) -> Wait {
+        let t = sim.time();
         let start = Instant::now();
         let mut paused: Option<Instant> = None;
         let eps = 1e-9 * self.cfg.control_period;
@@ -529,6 +542,8 @@ impl Node {
             if self.ros.shutdown_requested() {
                 return Wait::Shutdown;
             }
+            // A paused run can still be saved (and resumed elsewhere).
+            self.save.serve(sim);
             let timeout = self.cfg.command_timeout_s;
             match paused {
                 None if timeout > 0.0 && start.elapsed().as_secs_f64() > timeout => {
