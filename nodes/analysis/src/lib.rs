@@ -41,7 +41,8 @@ pub use report::{
     ThresholdResponse,
 };
 pub use solve::{
-    damped_least_squares, threshold_velocity, SingularDecomposition, SolveError, ThresholdMethod,
+    damped_least_squares, simplicial_lstsq, threshold_velocity, SingularDecomposition, SolveError,
+    ThresholdMethod,
 };
 pub use stiffness::{Representation, StiffnessMatrix};
 pub use system::{ContactContribution, DofLayout, RattlerRule, StiffnessSystem};

@@ -1,9 +1,12 @@
 //! Pseudo-inverse, kernel and least-squares solves of `k` [2.59-2.62].
 
 use crate::stiffness::StiffnessMatrix;
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::solvers::SolveLstsq;
-use faer::sparse::{SparseColMat, Triplet};
-use faer::{Mat, MatRef};
+use faer::sparse::linalg::qr::{factorize_symbolic_qr, QrSymbolicParams};
+use faer::sparse::linalg::SupernodalThreshold;
+use faer::sparse::{SparseColMat, SparseColMatRef, Triplet};
+use faer::{Conj, Mat, MatRef, Par};
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -145,13 +148,57 @@ pub fn damped_least_squares(
     triplets.extend((0..n).map(|i| Triplet::new(n + i, i, lambda)));
     let augmented = SparseColMat::<usize, f64>::try_new_from_triplets(2 * n, n, &triplets)
         .expect("indices in range");
-    let qr = augmented.sp_qr().map_err(|_| SolveError::SparseQr)?;
     let mut rhs = Mat::<f64>::zeros(2 * n, 1);
     for (i, fi) in f.iter().enumerate() {
         rhs[(i, 0)] = *fi;
     }
-    let x = qr.solve_lstsq(&rhs);
+    // faer 0.22's supernodal least-squares solve can fail an internal bounds
+    // assertion on some stiffness matrices (seen at N = 4096, t = 2.1 of
+    // biaxial_4096: `nrows <= full_nrows - row_start` in
+    // sparse/linalg/qr.rs, in the solve, not the factorization). The
+    // simplicial QR of the same matrix is a different code path with the same
+    // mathematics; it is used when the supernodal one panics.
+    let supernodal = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        let qr = augmented.sp_qr().map_err(|_| SolveError::SparseQr)?;
+        Ok(qr.solve_lstsq(&rhs))
+    }));
+    let x = match supernodal {
+        Ok(result) => result?,
+        Err(_) => simplicial_lstsq(augmented.as_ref(), rhs)?,
+    };
     Ok(((0..n).map(|i| x[(i, 0)]).collect(), lambda))
+}
+
+/// Least squares `min |a x - rhs|` by faer's simplicial sparse QR (column
+/// ordering as in `sp_qr`, supernodes never formed); `a` must have at least as
+/// many rows as columns. Returns the solution in the first `ncols` rows.
+pub fn simplicial_lstsq(
+    a: SparseColMatRef<'_, usize, f64>,
+    mut rhs: Mat<f64>,
+) -> Result<Mat<f64>, SolveError> {
+    let params = QrSymbolicParams {
+        supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SIMPLICIAL,
+        ..Default::default()
+    };
+    let symbolic = factorize_symbolic_qr(a.symbolic(), params).map_err(|_| SolveError::SparseQr)?;
+    let mut indices = vec![0usize; symbolic.len_idx()];
+    let mut values = vec![0.0f64; symbolic.len_val()];
+    let par = Par::Seq;
+    let scratch = StackReq::any_of(&[
+        symbolic.factorize_numeric_qr_scratch::<f64>(par, Default::default()),
+        symbolic.solve_in_place_scratch::<f64>(rhs.ncols(), par),
+    ]);
+    let mut buffer = MemBuffer::try_new(scratch).map_err(|_| SolveError::SparseQr)?;
+    let qr = symbolic.factorize_numeric_qr(
+        &mut indices,
+        &mut values,
+        a,
+        par,
+        MemStack::new(&mut buffer),
+        Default::default(),
+    );
+    qr.solve_in_place_with_conj(Conj::No, rhs.as_mut(), par, MemStack::new(&mut buffer));
+    Ok(rhs)
 }
 
 /// `v_th = k^+ f`: dense SVD pseudo-inverse or sparse damped least squares,

@@ -498,6 +498,39 @@ fn dense_and_sparse_paths_agree_on_a_medium_network() {
 }
 
 #[test]
+fn simplicial_qr_fallback_agrees_with_the_supernodal_path() {
+    // The fallback of damped_least_squares (faer's supernodal solve can
+    // panic): the simplicial QR of the same [k; lambda I] gives the same v.
+    use faer::sparse::{SparseColMat, Triplet};
+    let net = lattice::jittered_triangular(20, 15, 0.2, 11);
+    let system = StiffnessSystem::new(&net, RattlerRule::default()).unwrap();
+    let k = system.assemble_sparse();
+    let n = k.ncols();
+    let f: Vec<f64> = (0..n).map(|i| ((i * 7919) % 13) as f64 - 6.0).collect();
+    let (v, lambda) = damped_least_squares(&k, &f, 1e-7).unwrap();
+    let mut triplets: Vec<Triplet<usize, usize, f64>> = k
+        .as_ref()
+        .triplet_iter()
+        .map(|t| Triplet::new(t.row, t.col, *t.val))
+        .collect();
+    triplets.extend((0..n).map(|i| Triplet::new(n + i, i, lambda)));
+    let a = SparseColMat::<usize, f64>::try_new_from_triplets(2 * n, n, &triplets).unwrap();
+    let mut rhs = faer::Mat::<f64>::zeros(2 * n, 1);
+    for (i, fi) in f.iter().enumerate() {
+        rhs[(i, 0)] = *fi;
+    }
+    let x = simplicial_lstsq(a.as_ref(), rhs).unwrap();
+    let w: Vec<f64> = (0..n).map(|i| x[(i, 0)]).collect();
+    assert!(norm(&v) > 0.0);
+    assert!(
+        max_diff(&v, &w) < 1e-8 * norm(&v),
+        "{} vs {}",
+        norm(&v),
+        max_diff(&v, &w)
+    );
+}
+
+#[test]
 fn hyperstatic_number_of_small_cases() {
     let h = |net: &ContactNetwork2| {
         StiffnessSystem::new(net, RattlerRule::default())

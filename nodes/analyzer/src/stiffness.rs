@@ -281,7 +281,19 @@ impl Worker {
                         None => return,
                     }
                 };
-                let result = analyse(&job, &config, &mut tracker, previous.as_ref());
+                // A panic in one analysis (a solver bug) costs that snapshot
+                // only: reported as its error, the worker goes on.
+                let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    analyse(&job, &config, &mut tracker, previous.as_ref())
+                }))
+                .unwrap_or_else(|panic| {
+                    let what = panic
+                        .downcast_ref::<String>()
+                        .map(String::as_str)
+                        .or_else(|| panic.downcast_ref::<&str>().copied())
+                        .unwrap_or("unknown panic");
+                    Err(format!("analysis panicked: {what}"))
+                });
                 let outcome = Outcome {
                     step: job.step,
                     kinetic_energy: job.kinetic_energy,
