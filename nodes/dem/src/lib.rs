@@ -4,13 +4,15 @@
 //!
 //! Data sets ([`GrainSet`], [`WallSet`], [`ContactSet`]) are kept apart from
 //! the pipeline that acts on them ([`Simulation`]); the contact law is a
-//! swappable [`ContactLaw`].
+//! swappable [`ContactLaw`], the side boundary a swappable [`Boundary`]
+//! (rigid walls, or 2D membranes).
 
 pub mod contact_law;
 pub mod contacts;
 pub mod failure;
 pub mod grains;
 pub mod math;
+pub mod membrane;
 pub mod observables;
 pub mod packing;
 mod pair_kernel;
@@ -25,6 +27,7 @@ pub mod walls;
 pub use contact_law::{ContactLaw, ContactStatus, LinearSpringDashpot};
 pub use contacts::{ContactSet, Transitions};
 pub use grains::GrainSet;
+pub use membrane::{Boundary, Membrane};
 pub use params::SimParams;
 pub use simulation::{GrainDamping, Simulation};
 pub use state::{SimulationState, StateError};

@@ -44,7 +44,8 @@ pub const TIMESERIES_COLUMNS: [&str; 21] = [
 pub struct Observables {
     pub step: u64,
     pub time: f64,
-    /// Box lengths L_x, L_y (, L_z).
+    /// Box lengths L_x, L_y (, L_z) ([`Simulation::box_lengths`]: L_x from
+    /// the membranes under membranes).
     pub length: [f64; DIM],
     /// Normal stresses: force on the walls of an axis over the box
     /// cross-section, sigma_x = f_x / L_y, sigma_y = f_y / L_x (2D).
@@ -54,16 +55,19 @@ pub struct Observables {
     /// eps = (L_x - L_x0)/L_x0 - (L_y - L_y0)/L_y0 [5.1]; 3D: the mean
     /// lateral strain minus the axial strain.
     pub deviatoric_strain: f64,
-    /// Commanded inward force on each wall.
+    /// Commanded inward force on each wall; under membranes, for the side
+    /// walls, the inward force of the left and right membrane on the grains.
     pub applied_force: [f64; N_WALLS],
-    /// Grains' outward push on each wall.
+    /// Grains' outward push on each wall (zero on absent side walls).
     pub contact_force: [f64; N_WALLS],
     pub packing_fraction: f64,
     pub kinetic_translational: f64,
     pub kinetic_rotational: f64,
     pub kinetic_walls: f64,
     pub elastic_energy: f64,
-    /// Power of the applied wall forces, sum F v (inward positive).
+    /// Power of the applied wall forces, sum F v (inward positive), plus
+    /// that of the membrane forces on their grains. (The membranes' energy
+    /// k_mem L is defined up to a constant and is not in `elastic_energy`.)
     pub injected_power: f64,
     /// M: touching grain-grain contacts.
     pub contacts: usize,
@@ -144,8 +148,11 @@ impl Observables {
         let w = &sim.walls;
         let t = sim.time();
         let n = g.len();
-        let length: [f64; DIM] = std::array::from_fn(|a| w.length(a));
-        let applied_force = w.applied_force(t);
+        let length = sim.box_lengths();
+        let mut applied_force = w.applied_force(t);
+        if let Some(m) = sim.membrane() {
+            applied_force[..2].copy_from_slice(&m.inward_force());
+        }
         let stress: [f64; DIM] = std::array::from_fn(|a| {
             let f = 0.5 * (applied_force[2 * a] + applied_force[2 * a + 1]);
             let section: f64 = (0..DIM).filter(|&b| b != a).map(|b| length[b]).product();
@@ -167,8 +174,10 @@ impl Observables {
             .map(|(_, v)| 0.5 * w.mass * v * v)
             .sum();
         let injected_power = WallId::all()
+            .filter(|k| sim.wall_active(k.0))
             .map(|k| applied_force[k.0] * k.inward() * w.velocity[k.0])
-            .sum();
+            .sum::<f64>()
+            + sim.membrane().map_or(0.0, |m| m.power(&g.velocity));
 
         let c = &sim.contacts;
         let mut elastic_energy = 0.0;
@@ -191,7 +200,7 @@ impl Observables {
         let mut wall_count = vec![0usize; n];
         let mut wall_contacts = 0;
         for (i, wc) in wall_count.iter_mut().enumerate() {
-            for k in WallId::all() {
+            for k in WallId::all().filter(|k| sim.wall_active(k.0)) {
                 let x = g.position[i][k.axis()];
                 let depth = g.radius[i] + k.inward() * (w.position[k.0] - x);
                 if depth > 0.0 {
@@ -218,7 +227,7 @@ impl Observables {
             deviatoric_strain: deviatoric_strain(&length, reference),
             applied_force,
             contact_force: w.contact_force,
-            packing_fraction: g.volume() / w.volume(),
+            packing_fraction: g.volume() / length.iter().product::<f64>(),
             kinetic_translational,
             kinetic_rotational,
             kinetic_walls,

@@ -34,6 +34,8 @@ use crate::math::{
     ang_zero, spin_tangent, tangent_moment, tangent_of, tangent_vector, tangent_zero, AngVector,
     Vector, DIM, N_WALLS, ROT_DIM,
 };
+use crate::membrane::{Boundary, Membrane};
+use crate::params::ParamError;
 use crate::pool::{split_range, SharedSlice, WorkerPool};
 use crate::walls::{ForceCommand, WallId, WallSet};
 
@@ -71,6 +73,9 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     pub(crate) origin_box: [f64; DIM],
     /// Bit `k` set when grain `i` touches wall `k`.
     pub wall_touch: Vec<u8>,
+    /// The side boundary ([`crate::membrane`]); `membrane` is its state.
+    pub(crate) boundary: Boundary,
+    pub(crate) membrane: Option<Membrane>,
     pool: WorkerPool,
     block_wall_force: Vec<[f64; N_WALLS]>,
     /// Use the SIMD pair kernel where there is one (else its scalar twin).
@@ -171,6 +176,8 @@ impl<L: ContactLaw> Simulation<L> {
             origin_step: 0,
             origin_time: t,
             origin_box,
+            boundary: Boundary::RigidWalls,
+            membrane: None,
             pool: WorkerPool::new(threads),
             block_wall_force: vec![[0.0; N_WALLS]; n.div_ceil(BLOCK)],
             simd: true,
@@ -194,6 +201,7 @@ impl<L: ContactLaw> Simulation<L> {
         self.pair_forces();
         self.dt = dt;
         self.contacts.spring = springs;
+        self.update_membrane();
         self.grain_forces(false, false);
         self.sum_wall_forces();
     }
@@ -248,6 +256,87 @@ impl<L: ContactLaw> Simulation<L> {
         self.evaluate_forces();
     }
 
+    // --- Boundaries (crate::membrane) ---
+
+    /// Switch the side boundary (model.md sec. 3), e.g. to membranes at
+    /// t = 0 after a preparation in the rigid box. Under membranes the side
+    /// walls are frozen where they are (their midpoint fixes the chains'
+    /// ends) and touch no grain; their contacts end without counting as
+    /// transitions (the walls are gone). The forces are evaluated anew and
+    /// the strain reference becomes the box under the new boundary.
+    pub fn set_boundary(&mut self, boundary: Boundary) -> Result<(), ParamError> {
+        boundary.validate()?;
+        let membrane = matches!(boundary, Boundary::Membrane { .. });
+        for k in 0..2 {
+            if membrane {
+                self.walls.fixed[k] = true;
+                self.walls.velocity[k] = 0.0;
+            } else if self.membrane.is_some() {
+                self.walls.fixed[k] = false;
+            }
+        }
+        let active = boundary.active_walls();
+        self.wall_touch.iter_mut().for_each(|b| *b &= active);
+        self.restore_boundary(boundary);
+        self.evaluate_forces();
+        self.origin_box = self.box_lengths();
+        Ok(())
+    }
+
+    pub fn boundary(&self) -> Boundary {
+        self.boundary
+    }
+
+    /// The membranes, under [`Boundary::Membrane`].
+    pub fn membrane(&self) -> Option<&Membrane> {
+        self.membrane.as_ref()
+    }
+
+    /// Whether wall `k` is in use (not a side wall under membranes).
+    pub fn wall_active(&self, k: usize) -> bool {
+        self.boundary.active_walls() & (1 << k) != 0
+    }
+
+    /// Box lengths L_x, L_y (, L_z): between the walls, L_x from the
+    /// membranes under membranes ([`Membrane::width`]).
+    pub fn box_lengths(&self) -> [f64; DIM] {
+        let mut l = std::array::from_fn(|a| self.walls.length(a));
+        if let Some(m) = &self.membrane {
+            l[0] = m.width(&self.grains.position, &self.grains.radius);
+        }
+        l
+    }
+
+    /// Take `boundary` as it is (walls and contacts already set for it, as
+    /// in a saved state): tables and membranes, no force evaluation.
+    pub(crate) fn restore_boundary(&mut self, boundary: Boundary) {
+        self.boundary = boundary;
+        self.membrane = match boundary {
+            Boundary::RigidWalls => None,
+            Boundary::Membrane { k_mem } => Some(Membrane::new(k_mem, self.grains.len())),
+        };
+        self.walls_near = WallCandidates::default();
+        self.update_wall_candidates();
+        self.update_membrane();
+    }
+
+    /// Chains (at a rebuild) and membrane forces at the current positions.
+    fn update_membrane(&mut self) {
+        if let Some(m) = &mut self.membrane {
+            let c = &self.contacts;
+            let r_min = self.grains.r_min();
+            m.update(
+                c.rebuilds,
+                &c.reference_position,
+                r_min,
+                &self.grains.position,
+                &self.walls,
+            );
+        }
+    }
+
+    // --- end of boundaries ---
+
     /// Apply a force command to a wall.
     pub fn set_command(&mut self, wall: WallId, command: ForceCommand) {
         self.walls.command[wall.0] = command;
@@ -266,6 +355,7 @@ impl<L: ContactLaw> Simulation<L> {
             }
             self.update_wall_candidates();
             self.update_gather_slots();
+            self.update_membrane();
             self.pair_forces();
             self.step += 1;
             // All but the last step do the next step's kick and drift here.
@@ -330,6 +420,7 @@ impl<L: ContactLaw> Simulation<L> {
         let reach = 1.01 * self.contacts.skin;
         let reference = &self.contacts.reference_position;
         let wall = self.walls.position;
+        let active = self.boundary.active_walls();
         near.bits.clear();
         near.bits.extend((0..n).map(|i| {
             let (x, r) = (reference[i], self.grains.radius[i]);
@@ -345,7 +436,7 @@ impl<L: ContactLaw> Simulation<L> {
                     bits |= 1 << k;
                 }
             }
-            bits
+            bits & active
         }));
         near.position = wall;
         near.rebuild = self.contacts.rebuilds;
@@ -542,6 +633,7 @@ impl<L: ContactLaw> Simulation<L> {
         let slots = &self.slots;
         let simd = self.simd;
         let load = &contacts.load;
+        let membrane_force = self.membrane.as_ref().map(|m| m.force.as_slice());
         assert!(near.len() == n && reference.len() == n && slots.start.len() == n + 1);
         assert_eq!(slots.n_pairs, load.len());
         let position = SharedSlice::new(&mut g.position);
@@ -580,6 +672,7 @@ impl<L: ContactLaw> Simulation<L> {
             let (radius, mass) = (&radius[r.clone()], &mass[r.clone()]);
             let (inv_mass, inv_inertia) = (&inv_mass[r.clone()], &inv_inertia[r.clone()]);
             let (near, reference) = (&near[r.clone()], &reference[r.clone()]);
+            let membrane_force = membrane_force.map(|m| &m[r.clone()]);
             let start = &slots.start[r.start..r.end + 1];
             assert!(radius.len() == m0 && position.len() == m0 && start.len() == m0 + 1);
             let simd = simd && simd_available();
@@ -597,6 +690,9 @@ impl<L: ContactLaw> Simulation<L> {
                         let l = unsafe { load.get_unchecked((e & !SECOND) as usize) };
                         f += l.force * SIGN[(e >> 31) as usize];
                         m += l.moment;
+                    }
+                    if let Some(mf) = membrane_force {
+                        f += mf[k];
                     }
                     let ri = radius[k];
                     let tq = m * -ri;
@@ -674,6 +770,12 @@ impl<L: ContactLaw> Simulation<L> {
         for block in &self.block_wall_force {
             for (t, b) in total.iter_mut().zip(block) {
                 *t += b;
+            }
+        }
+        // The membranes' fixed ends pull their walls inward.
+        if let Some(m) = &self.membrane {
+            for (t, p) in total.iter_mut().zip(&m.wall_pull) {
+                *t -= p;
             }
         }
         self.walls.contact_force = total;

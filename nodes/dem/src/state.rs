@@ -14,6 +14,7 @@ use crate::contact_law::ContactLaw;
 use crate::contacts::{ContactSet, Transitions};
 use crate::grains::GrainSet;
 use crate::math::DIM;
+use crate::membrane::Boundary;
 use crate::simulation::{GrainDamping, Simulation};
 use crate::walls::WallSet;
 use serde::de::DeserializeOwned;
@@ -21,7 +22,7 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// First field of every state file.
-pub const FORMAT: &str = "granular-dem state 1";
+pub const FORMAT: &str = "granular-dem state 2";
 
 /// Everything a run needs to go on as if never stopped.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -41,6 +42,9 @@ pub struct SimulationState<L> {
     pub origin_time: f64,
     pub origin_box: Vec<f64>,
     pub wall_touch: Vec<u8>,
+    /// The side boundary; membrane chains follow from the neighbour list's
+    /// reference positions, so they are found again on loading.
+    pub boundary: Boundary,
 }
 
 /// The leading fields of [`SimulationState`].
@@ -63,6 +67,8 @@ pub enum StateError {
     Dimension { found: usize },
     #[error("state file: {0} has the wrong length")]
     Length(&'static str),
+    #[error("state file: {0}")]
+    Boundary(crate::params::ParamError),
 }
 
 impl<L: ContactLaw + Serialize + DeserializeOwned> Simulation<L> {
@@ -84,6 +90,7 @@ impl<L: ContactLaw + Serialize + DeserializeOwned> Simulation<L> {
             origin_time: self.origin_time,
             origin_box: self.origin_box.to_vec(),
             wall_touch: self.wall_touch.clone(),
+            boundary: self.boundary,
         }
     }
 
@@ -133,6 +140,10 @@ impl<L: ContactLaw + Serialize + DeserializeOwned> Simulation<L> {
         sim.origin_step = s.origin_step;
         sim.origin_box.copy_from_slice(&s.origin_box);
         sim.wall_touch = s.wall_touch;
+        s.boundary.validate().map_err(StateError::Boundary)?;
+        // The state's forces stand; the chains and their forces come out
+        // as they were (for observers; the next step evaluates them anew).
+        sim.restore_boundary(s.boundary);
         Ok(sim)
     }
 

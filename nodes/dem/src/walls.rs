@@ -98,7 +98,8 @@ pub struct WallSet {
     pub fixed: [bool; N_WALLS],
     /// The command in force for each wall.
     pub command: [ForceCommand; N_WALLS],
-    /// Outward force of the grains on each wall at the last evaluation.
+    /// Outward force of the grains on each wall at the last evaluation
+    /// (under membranes, less the inward pull of the membranes' fixed ends).
     pub contact_force: [f64; N_WALLS],
 }
 

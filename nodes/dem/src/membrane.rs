@@ -1,0 +1,362 @@
+//! Side boundaries of a run, kept apart from the contact law and the
+//! pipeline (as LAMMPS keeps fixes apart from pair styles): the rigid box,
+//! or in 2D the membranes of model.md sec. 3 [2.7-2.17], made of the
+//! boundary grains themselves, which replace the side (x) walls while the
+//! top and bottom walls stay rigid, loaded walls.
+//!
+//! **Membrane grains.** Candidates are the leftmost (rightmost) grain of
+//! each horizontal stripe of width 1.9 r_min cos 60 deg (stripes counted
+//! from y = 0, the bottom of the unit box the gas starts in). model.md keeps
+//! candidate i on the left membrane iff (x_j + x_k)/2 - x_i > 0 for all
+//! candidates j, k with y_j < y_i < y_k: i lies left of the chord jk. The
+//! midpoint (x_j + x_k)/2 is that chord at y_i when y_i is midway between
+//! y_j and y_k; here the chord is taken at y_i for every pair,
+//! x_j + (x_k - x_j)(y_i - y_j)/(y_k - y_j), and a grain on a chord is kept
+//! (a straight membrane touches it; on a lattice a strict test would drop
+//! every grain of a straight column but its ends). So the left chain is
+//! exactly the left side of the candidates' convex hull, found in O(c) by a
+//! monotone-chain scan (candidates come sorted by stripe, hence by y).
+//! Taken with midpoints for every pair (the minimum x below plus the
+//! minimum x above, halved), the test would keep, on a sample that bulges,
+//! only the grains near its widest point, and the chain would leave hull
+//! grains outside the membrane.
+//!
+//! **Forces.** The chain runs from a fixed end on the bottom wall through
+//! its grains, bottom to top, to a fixed end on the top wall; both ends lie
+//! on the vertical line through the box centre, x_c = the midpoint of the
+//! (frozen) side walls at the moment the membranes were switched on. With
+//! E = k_mem L, L the chain's length, grain i gets k_mem (n_{i+1} - n_i),
+//! n_i the unit vector from point i-1 to point i: each component at most
+//! 2 k_mem. "Inward" is taken as: the chain turns toward the sample at
+//! grain i (clockwise going up on the left, anticlockwise on the right), so
+//! grain i is outside the chord of its two neighbours and the force, along
+//! the bisector of the angle at i, points into the sample. At a reflex
+//! (concave) vertex the force would pull the grain out of the sample; a
+//! membrane wrapped around the sample does not touch such a grain (it is
+//! not glued to it), so no force is applied there. Right after the chain is
+//! found every vertex is convex (the chain is a hull); between updates
+//! grains move and a vertex may turn reflex. The fixed ends pull on their
+//! walls with the end segments' tension (Newton's third law; along y only,
+//! the walls move along y): a few percent of f0.
+//!
+//! **When the chain is found.** At every rebuild of the neighbour list,
+//! from the positions of that rebuild (`ContactSet::reference_position`):
+//! a deterministic function of the saved state, so a resumed run finds the
+//! same chains. Between rebuilds no grain moves more than skin/2, so no
+//! grain gets more than a skin (0.3 r_max) outside the chain. The forces
+//! are evaluated every step from the current positions and walls.
+//!
+//! **Observables.** L_x is the area between the two chains (polygon of the
+//! left chain up and the right chain down) over their mean height, plus the
+//! mean diameter of the chain grains (the chains run through centres); the
+//! inward force of each side is the sum of its membrane forces' x
+//! components, so sigma_x = (f_left + f_right)/2 / L_y. When every vertex is
+//! convex the sum over a chain telescopes to k_mem (n_end - n_start): 2
+//! k_mem cos(theta) with theta the small angle of the end segments to the
+//! walls, whatever N.
+
+use crate::math::{Vector, DIM, N_WALLS};
+use crate::params::ParamError;
+use crate::walls::WallSet;
+use serde::{Deserialize, Serialize};
+
+/// Stripe width over r_min: 1.9 cos(60 deg) (model.md sec. 3).
+pub const STRIPE_FACTOR: f64 = 1.9 * 0.5;
+
+/// The boundary along x: rigid walls, or membranes (2D only).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+// Externally tagged: postcard (state files) cannot read internal tags.
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum Boundary {
+    /// All walls rigid, each pushed with its command (model.md sec. 3).
+    #[default]
+    RigidWalls,
+    /// Membranes of stiffness `k_mem` instead of the side walls.
+    Membrane { k_mem: f64 },
+}
+
+impl Boundary {
+    /// The default membrane (model.md sec. 1: k_mem = 0.67).
+    pub const DEFAULT_K_MEM: f64 = 0.67;
+
+    /// Name in summaries and configs: "walls" or "membrane".
+    pub fn name(&self) -> &'static str {
+        match self {
+            Boundary::RigidWalls => "walls",
+            Boundary::Membrane { .. } => "membrane",
+        }
+    }
+
+    /// The boundary called `name` ("walls" or "membrane"), with `k_mem`
+    /// for membranes; checked.
+    pub fn from_name(name: &str, k_mem: f64) -> Result<Self, ParamError> {
+        let b = match name {
+            "walls" => Boundary::RigidWalls,
+            "membrane" => Boundary::Membrane { k_mem },
+            _ => {
+                return Err(ParamError {
+                    key: "boundary",
+                    value: name.to_string(),
+                    reason: "must be `walls` or `membrane`",
+                })
+            }
+        };
+        b.validate()?;
+        Ok(b)
+    }
+
+    /// Check the values; membranes exist in 2D only.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        if let Boundary::Membrane { k_mem } = *self {
+            if DIM != 2 {
+                return Err(ParamError {
+                    key: "boundary",
+                    value: "membrane".into(),
+                    reason: "membranes are 2D only",
+                });
+            }
+            if !(k_mem > 0.0 && k_mem.is_finite()) {
+                return Err(ParamError {
+                    key: "k_mem",
+                    value: k_mem.to_string(),
+                    reason: "must be positive",
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Bit `k` set when wall `k` is in use: all but the side walls under
+    /// membranes.
+    pub fn active_walls(&self) -> u8 {
+        let all = ((1u16 << N_WALLS) - 1) as u8;
+        match self {
+            Boundary::RigidWalls => all,
+            Boundary::Membrane { .. } => all & !0b11,
+        }
+    }
+}
+
+/// The membranes of a run: chains, and their forces at the last evaluation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Membrane {
+    pub k_mem: f64,
+    /// Grains of the left and the right chain, bottom to top.
+    pub chains: [Vec<u32>; 2],
+    /// Membrane force on each grain (zero off the chains).
+    pub force: Vec<Vector>,
+    /// Sum of the forces of each chain on its grains.
+    pub side_force: [Vector; 2],
+    /// Inward pull of the chains' fixed ends on each wall.
+    pub wall_pull: [f64; N_WALLS],
+    /// `ContactSet::rebuilds` when the chains were found.
+    rebuild: Option<u64>,
+}
+
+impl Membrane {
+    /// Membranes of stiffness `k_mem` for `n` grains, chains not yet found.
+    pub fn new(k_mem: f64, n: usize) -> Self {
+        Membrane {
+            k_mem,
+            chains: [Vec::new(), Vec::new()],
+            force: vec![Vector::zeros(); n],
+            side_force: [Vector::zeros(); 2],
+            wall_pull: [0.0; N_WALLS],
+            rebuild: None,
+        }
+    }
+
+    /// Find the chains again if the neighbour list was rebuilt since (from
+    /// the positions of that rebuild), then evaluate the forces at
+    /// `position` and `walls`.
+    pub fn update(
+        &mut self,
+        rebuilds: u64,
+        reference: &[Vector],
+        r_min: f64,
+        position: &[Vector],
+        walls: &WallSet,
+    ) {
+        if self.rebuild != Some(rebuilds) {
+            self.chains = find_chains(reference, r_min);
+            self.rebuild = Some(rebuilds);
+            self.force.iter_mut().for_each(|f| *f = Vector::zeros());
+        }
+        self.evaluate(position, walls);
+    }
+
+    /// The membrane forces for the current chains.
+    pub fn evaluate(&mut self, position: &[Vector], walls: &WallSet) {
+        for chain in &self.chains {
+            for &i in chain {
+                self.force[i as usize] = Vector::zeros();
+            }
+        }
+        let [bottom, top] = anchors(walls);
+        let k = self.k_mem;
+        self.side_force = [Vector::zeros(); 2];
+        self.wall_pull = [0.0; N_WALLS];
+        for (s, chain) in self.chains.iter().enumerate() {
+            if chain.is_empty() {
+                continue;
+            }
+            // Interior on the right of the left chain (going up), on the
+            // left of the right one.
+            let side = if s == 0 { -1.0 } else { 1.0 };
+            let m = chain.len();
+            let point = |q: usize| -> Vector {
+                match q {
+                    0 => bottom,
+                    _ if q == m + 1 => top,
+                    _ => position[chain[q - 1] as usize],
+                }
+            };
+            let mut n_in = unit(point(1) - point(0));
+            self.wall_pull[2] += k * n_in[1];
+            for q in 1..=m {
+                let n_out = unit(point(q + 1) - point(q));
+                if side * cross(&n_in, &n_out) > 0.0 {
+                    let f = (n_out - n_in) * k;
+                    self.force[chain[q - 1] as usize] += f;
+                    self.side_force[s] += f;
+                }
+                n_in = n_out;
+            }
+            self.wall_pull[3] += k * n_in[1];
+        }
+    }
+
+    /// Inward force of the left and the right membrane on the grains
+    /// (along +x on the left, -x on the right).
+    pub fn inward_force(&self) -> [f64; 2] {
+        [self.side_force[0][0], -self.side_force[1][0]]
+    }
+
+    /// Number of grains on the chains.
+    pub fn grain_count(&self) -> usize {
+        self.chains[0].len() + self.chains[1].len()
+    }
+
+    /// L_x: the area of the polygon of the left chain (up) and the right
+    /// chain (down) over their mean height, plus the chain grains' mean
+    /// diameter (the chains run through the centres, the sample ends a
+    /// radius further out).
+    pub fn width(&self, position: &[Vector], radius: &[f64]) -> f64 {
+        let [l, r] = &self.chains;
+        if l.is_empty() || r.is_empty() {
+            return f64::NAN;
+        }
+        let ring: Vec<Vector> = l
+            .iter()
+            .chain(r.iter().rev())
+            .map(|&i| position[i as usize])
+            .collect();
+        let twice_area: f64 = (0..ring.len())
+            .map(|q| cross(&ring[q], &ring[(q + 1) % ring.len()]))
+            .sum();
+        let y = |i: u32| position[i as usize][1];
+        let (l_top, r_top) = (l[l.len() - 1], r[r.len() - 1]);
+        let height = 0.5 * (y(l_top) + y(r_top) - y(l[0]) - y(r[0]));
+        let mean_x = |c: &[u32]| c.iter().map(|&i| position[i as usize][0]).sum::<f64>() / c.len() as f64;
+        let centres = if height > 0.0 {
+            0.5 * twice_area.abs() / height
+        } else {
+            mean_x(r) - mean_x(l)
+        };
+        let diameter = 2.0 * l.iter().chain(r).map(|&i| radius[i as usize]).sum::<f64>()
+            / (l.len() + r.len()) as f64;
+        centres + diameter
+    }
+
+    /// Power of the membrane forces on grains moving at `velocity`.
+    pub fn power(&self, velocity: &[Vector]) -> f64 {
+        let mut p = 0.0;
+        for chain in &self.chains {
+            for &i in chain {
+                p += self.force[i as usize].dot(&velocity[i as usize]);
+            }
+        }
+        p
+    }
+}
+
+/// The chains' fixed ends: where the vertical line through the centre of
+/// the side walls meets the bottom and the top wall.
+pub fn anchors(walls: &WallSet) -> [Vector; 2] {
+    let x_c = 0.5 * (walls.position[0] + walls.position[1]);
+    let at = |y: f64| {
+        let mut p = Vector::zeros();
+        p[0] = x_c;
+        p[1] = y;
+        p
+    };
+    [at(walls.position[2]), at(walls.position[3])]
+}
+
+/// The left and the right membrane chains of grains at `position`, bottom
+/// to top (see the module docs).
+pub fn find_chains(position: &[Vector], r_min: f64) -> [Vec<u32>; 2] {
+    if position.is_empty() {
+        return [Vec::new(), Vec::new()];
+    }
+    let w = STRIPE_FACTOR * r_min;
+    let stripe = |x: &Vector| (x[1] / w).floor() as i64;
+    let lo = position.iter().map(stripe).min().expect("not empty");
+    let hi = position.iter().map(stripe).max().expect("not empty");
+    let m = usize::try_from(hi - lo + 1).expect("stripes in order");
+    const NONE: u32 = u32::MAX;
+    let (mut left, mut right) = (vec![NONE; m], vec![NONE; m]);
+    for (i, x) in position.iter().enumerate() {
+        let s = (stripe(x) - lo) as usize;
+        // Ties go to the lower index: the scan is in index order.
+        if left[s] == NONE || x[0] < position[left[s] as usize][0] {
+            left[s] = i as u32;
+        }
+        if right[s] == NONE || x[0] > position[right[s] as usize][0] {
+            right[s] = i as u32;
+        }
+    }
+    let candidates = |c: Vec<u32>| c.into_iter().filter(|&i| i != NONE).collect::<Vec<_>>();
+    [
+        hull_side(&candidates(left), position, -1.0),
+        hull_side(&candidates(right), position, 1.0),
+    ]
+}
+
+/// The candidates (sorted by y) that lie outside of or on every chord
+/// between a candidate below and one above them: the hull side facing
+/// `side` (-1 left, +1 right).
+fn hull_side(candidates: &[u32], position: &[Vector], side: f64) -> Vec<u32> {
+    let mut chain: Vec<u32> = Vec::with_capacity(candidates.len());
+    for &c in candidates {
+        let pc = position[c as usize];
+        while let [.., a, b] = chain[..] {
+            let (pa, pb) = (position[a as usize], position[b as usize]);
+            // > 0 when b is outside the chord ac (on the `side` of it).
+            if side * cross(&(pb - pa), &(pc - pa)) < 0.0 {
+                chain.pop();
+            } else {
+                break;
+            }
+        }
+        chain.push(c);
+    }
+    chain
+}
+
+/// z component of the cross product of the x-y parts.
+#[inline]
+fn cross(a: &Vector, b: &Vector) -> f64 {
+    a[0] * b[1] - a[1] * b[0]
+}
+
+/// `d` normalized (zero for a zero vector).
+#[inline]
+fn unit(d: Vector) -> Vector {
+    let len = d.norm();
+    if len > 0.0 {
+        d / len
+    } else {
+        Vector::zeros()
+    }
+}
