@@ -14,8 +14,9 @@
 //! x_j + (x_k - x_j)(y_i - y_j)/(y_k - y_j), and a grain on a chord is kept
 //! (a straight membrane touches it; on a lattice a strict test would drop
 //! every grain of a straight column but its ends). So the left chain is
-//! exactly the left side of the candidates' convex hull, found in O(c) by a
-//! monotone-chain scan (candidates come sorted by stripe, hence by y).
+//! exactly the left side of the convex hull of the candidates and the two
+//! fixed ends (below), found in O(c) by a monotone-chain scan (candidates
+//! come sorted by stripe, hence by y).
 //! Taken with midpoints for every pair (the minimum x below plus the
 //! minimum x above, halved), the test would keep, on a sample that bulges,
 //! only the grains near its widest point, and the chain would leave hull
@@ -40,11 +41,12 @@
 //! the walls move along y): a few percent of f0.
 //!
 //! **When the chain is found.** At every rebuild of the neighbour list,
-//! from the positions of that rebuild (`ContactSet::reference_position`):
-//! a deterministic function of the saved state, so a resumed run finds the
-//! same chains. Between rebuilds no grain moves more than skin/2, so no
-//! grain gets more than a skin (0.3 r_max) outside the chain. The forces
-//! are evaluated every step from the current positions and walls.
+//! from the positions of that rebuild (`ContactSet::reference_position`)
+//! and the walls then: deterministic, and saved with the state (the walls
+//! at that moment are not), so a resumed run keeps the same chains.
+//! Between rebuilds no grain moves more than skin/2, so none gets much
+//! more than a skin (0.3 r_max) outside the chain. The forces are evaluated
+//! every step from the current positions and walls.
 //!
 //! **Observables.** L_x is the area between the two chains (polygon of the
 //! left chain up and the right chain down) over their mean height, plus the
@@ -150,7 +152,7 @@ pub struct Membrane {
     /// Inward pull of the chains' fixed ends on each wall.
     pub wall_pull: [f64; N_WALLS],
     /// `ContactSet::rebuilds` when the chains were found.
-    rebuild: Option<u64>,
+    pub found_at: Option<u64>,
 }
 
 impl Membrane {
@@ -162,7 +164,7 @@ impl Membrane {
             force: vec![Vector::zeros(); n],
             side_force: [Vector::zeros(); 2],
             wall_pull: [0.0; N_WALLS],
-            rebuild: None,
+            found_at: None,
         }
     }
 
@@ -177,9 +179,9 @@ impl Membrane {
         position: &[Vector],
         walls: &WallSet,
     ) {
-        if self.rebuild != Some(rebuilds) {
-            self.chains = find_chains(reference, r_min);
-            self.rebuild = Some(rebuilds);
+        if self.found_at != Some(rebuilds) {
+            self.chains = find_chains(reference, r_min, walls);
+            self.found_at = Some(rebuilds);
             self.force.iter_mut().for_each(|f| *f = Vector::zeros());
         }
         self.evaluate(position, walls);
@@ -257,7 +259,8 @@ impl Membrane {
         let y = |i: u32| position[i as usize][1];
         let (l_top, r_top) = (l[l.len() - 1], r[r.len() - 1]);
         let height = 0.5 * (y(l_top) + y(r_top) - y(l[0]) - y(r[0]));
-        let mean_x = |c: &[u32]| c.iter().map(|&i| position[i as usize][0]).sum::<f64>() / c.len() as f64;
+        let mean_x =
+            |c: &[u32]| c.iter().map(|&i| position[i as usize][0]).sum::<f64>() / c.len() as f64;
         let centres = if height > 0.0 {
             0.5 * twice_area.abs() / height
         } else {
@@ -294,8 +297,8 @@ pub fn anchors(walls: &WallSet) -> [Vector; 2] {
 }
 
 /// The left and the right membrane chains of grains at `position`, bottom
-/// to top (see the module docs).
-pub fn find_chains(position: &[Vector], r_min: f64) -> [Vec<u32>; 2] {
+/// to top, with the fixed ends on `walls` (see the module docs).
+pub fn find_chains(position: &[Vector], r_min: f64, walls: &WallSet) -> [Vec<u32>; 2] {
     if position.is_empty() {
         return [Vec::new(), Vec::new()];
     }
@@ -316,22 +319,33 @@ pub fn find_chains(position: &[Vector], r_min: f64) -> [Vec<u32>; 2] {
             right[s] = i as u32;
         }
     }
+    let ends = anchors(walls);
     let candidates = |c: Vec<u32>| c.into_iter().filter(|&i| i != NONE).collect::<Vec<_>>();
     [
-        hull_side(&candidates(left), position, -1.0),
-        hull_side(&candidates(right), position, 1.0),
+        hull_side(&candidates(left), position, ends, -1.0),
+        hull_side(&candidates(right), position, ends, 1.0),
     ]
 }
 
 /// The candidates (sorted by y) that lie outside of or on every chord
-/// between a candidate below and one above them: the hull side facing
-/// `side` (-1 left, +1 right).
-fn hull_side(candidates: &[u32], position: &[Vector], side: f64) -> Vec<u32> {
-    let mut chain: Vec<u32> = Vec::with_capacity(candidates.len());
-    for &c in candidates {
-        let pc = position[c as usize];
+/// between points below and above them, the fixed ends `[bottom, top]`
+/// included: the hull side facing `side` (-1 left, +1 right), ends left out.
+fn hull_side(candidates: &[u32], position: &[Vector], ends: [Vector; 2], side: f64) -> Vec<u32> {
+    // Points as indices, the bottom end as `n`, the top end as `n + 1`.
+    let n = position.len() as u32;
+    let at = |i: u32| {
+        if i < n {
+            position[i as usize]
+        } else {
+            ends[(i - n) as usize]
+        }
+    };
+    let mut chain: Vec<u32> = Vec::with_capacity(candidates.len() + 2);
+    chain.push(n);
+    for &c in candidates.iter().chain(&[n + 1]) {
+        let pc = at(c);
         while let [.., a, b] = chain[..] {
-            let (pa, pb) = (position[a as usize], position[b as usize]);
+            let (pa, pb) = (at(a), at(b));
             // > 0 when b is outside the chord ac (on the `side` of it).
             if side * cross(&(pb - pa), &(pc - pa)) < 0.0 {
                 chain.pop();
@@ -341,6 +355,9 @@ fn hull_side(candidates: &[u32], position: &[Vector], side: f64) -> Vec<u32> {
         }
         chain.push(c);
     }
+    // Ends off; candidates below the bottom end or above the top one (not
+    // possible in a box) would have been dropped as inside.
+    chain.retain(|&i| i < n);
     chain
 }
 
@@ -358,5 +375,27 @@ fn unit(d: Vector) -> Vector {
         d / len
     } else {
         Vector::zeros()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[cfg(feature = "dim3")]
+    #[test]
+    fn membranes_are_2d_only() {
+        let err = Boundary::Membrane { k_mem: 0.67 }.validate().unwrap_err();
+        assert_eq!(err.key, "boundary");
+        assert!(Boundary::RigidWalls.validate().is_ok());
+    }
+
+    /// Only the side walls are dropped, in either dimension.
+    #[test]
+    fn membranes_drop_the_side_walls_only() {
+        let m = Boundary::Membrane { k_mem: 0.67 }.active_walls();
+        let all = Boundary::RigidWalls.active_walls();
+        assert_eq!(all.count_ones() as usize, N_WALLS);
+        assert_eq!(m, all & !0b11);
     }
 }

@@ -277,7 +277,7 @@ impl<L: ContactLaw> Simulation<L> {
         }
         let active = boundary.active_walls();
         self.wall_touch.iter_mut().for_each(|b| *b &= active);
-        self.restore_boundary(boundary);
+        self.restore_boundary(boundary, Default::default(), None);
         self.evaluate_forces();
         self.origin_box = self.box_lengths();
         Ok(())
@@ -308,12 +308,24 @@ impl<L: ContactLaw> Simulation<L> {
     }
 
     /// Take `boundary` as it is (walls and contacts already set for it, as
-    /// in a saved state): tables and membranes, no force evaluation.
-    pub(crate) fn restore_boundary(&mut self, boundary: Boundary) {
+    /// in a saved state), with membrane `chains` found at rebuild
+    /// `found_at` (`None`: find them now): tables and membrane forces, no
+    /// other force evaluation.
+    pub(crate) fn restore_boundary(
+        &mut self,
+        boundary: Boundary,
+        chains: [Vec<u32>; 2],
+        found_at: Option<u64>,
+    ) {
         self.boundary = boundary;
         self.membrane = match boundary {
             Boundary::RigidWalls => None,
-            Boundary::Membrane { k_mem } => Some(Membrane::new(k_mem, self.grains.len())),
+            Boundary::Membrane { k_mem } => {
+                let mut m = Membrane::new(k_mem, self.grains.len());
+                m.chains = chains;
+                m.found_at = found_at;
+                Some(m)
+            }
         };
         self.walls_near = WallCandidates::default();
         self.update_wall_candidates();

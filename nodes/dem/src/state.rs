@@ -42,9 +42,11 @@ pub struct SimulationState<L> {
     pub origin_time: f64,
     pub origin_box: Vec<f64>,
     pub wall_touch: Vec<u8>,
-    /// The side boundary; membrane chains follow from the neighbour list's
-    /// reference positions, so they are found again on loading.
+    /// The side boundary, and under membranes the chains (left, right) and
+    /// the rebuild they were found at ([`crate::membrane::Membrane`]).
     pub boundary: Boundary,
+    pub membrane_chains: [Vec<u32>; 2],
+    pub membrane_found_at: Option<u64>,
 }
 
 /// The leading fields of [`SimulationState`].
@@ -91,6 +93,12 @@ impl<L: ContactLaw + Serialize + DeserializeOwned> Simulation<L> {
             origin_box: self.origin_box.to_vec(),
             wall_touch: self.wall_touch.clone(),
             boundary: self.boundary,
+            membrane_chains: self
+                .membrane
+                .as_ref()
+                .map(|m| m.chains.clone())
+                .unwrap_or_default(),
+            membrane_found_at: self.membrane.as_ref().and_then(|m| m.found_at),
         }
     }
 
@@ -120,6 +128,13 @@ impl<L: ContactLaw + Serialize + DeserializeOwned> Simulation<L> {
             ),
             ("wall_touch", s.wall_touch.len() == n),
             ("origin_box", s.origin_box.len() == DIM),
+            (
+                "membrane_chains",
+                s.membrane_chains
+                    .iter()
+                    .flatten()
+                    .all(|&i| (i as usize) < n),
+            ),
         ];
         if let Some((what, _)) = lengths.iter().find(|(_, ok)| !ok) {
             return Err(StateError::Length(what));
@@ -143,7 +158,7 @@ impl<L: ContactLaw + Serialize + DeserializeOwned> Simulation<L> {
         s.boundary.validate().map_err(StateError::Boundary)?;
         // The state's forces stand; the chains and their forces come out
         // as they were (for observers; the next step evaluates them anew).
-        sim.restore_boundary(s.boundary);
+        sim.restore_boundary(s.boundary, s.membrane_chains, s.membrane_found_at);
         Ok(sim)
     }
 
