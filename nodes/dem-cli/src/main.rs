@@ -3,7 +3,8 @@
 //! - `dem prepare --n N --seed S --out packing.json`
 //! - `dem bench --packing P --steps K --threads T` (one JSON line)
 //! - `dem trajectory --packing P --steps K --every M [--fixed-walls] --out traj.json`
-//! - `dem run --n N --seed S [--alpha A]`: prepare, load linearly to failure
+//! - `dem run --n N --seed S [--alpha A] [--packing P] [--boundary membrane --k-mem K]`:
+//!   prepare (or start from a packing), load linearly to failure
 
 use clap::{Parser, Subcommand};
 use granular_dem2d::failure::FailureDetector;
@@ -11,7 +12,7 @@ use granular_dem2d::observables::{Observables, TIMESERIES_COLUMNS};
 use granular_dem2d::packing::PackingFile;
 use granular_dem2d::preparation::prepare;
 use granular_dem2d::protocol::LoadingProtocol;
-use granular_dem2d::{SimParams, Simulation, WallId};
+use granular_dem2d::{Boundary, SimParams, Simulation, WallId};
 use serde_json::json;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -69,6 +70,15 @@ enum Command {
         n: usize,
         #[arg(long, default_value_t = 1)]
         seed: u64,
+        /// Start from this packing (t = 0) instead of preparing one; N is the file's.
+        #[arg(long)]
+        packing: Option<PathBuf>,
+        /// Side boundary from t = 0 on: `walls` or `membrane` (model.md sec. 3).
+        #[arg(long, default_value = "walls")]
+        boundary: String,
+        /// Membrane stiffness (with `--boundary membrane`).
+        #[arg(long, default_value_t = Boundary::DEFAULT_K_MEM)]
+        k_mem: f64,
         /// Loading rate df/dt (default 1.28e-3 for N <= 100, else 1.28e-2).
         #[arg(long)]
         alpha: Option<f64>,
@@ -119,7 +129,7 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
             }
             let start = Instant::now();
             let (sim, report) = prepare(&params)?;
-            let o = Observables::measure(&sim, &lengths(&sim));
+            let o = Observables::measure(&sim, &sim.origin_box());
             PackingFile::of(&sim, params.mu, params.f0, params.density).write(&out)?;
             let summary = json!({
                 "n": n, "seed": seed, "packing_fraction": o.packing_fraction,
@@ -180,23 +190,47 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
         Command::Run {
             n,
             seed,
+            packing,
+            boundary,
+            k_mem,
             alpha,
             threads,
             t_max,
             margin,
             out,
         } => {
-            let params = SimParams {
-                n,
-                seed,
-                threads,
-                ..Default::default()
-            };
-            let alpha = alpha.unwrap_or(if n <= 100 { 1.28e-3 } else { 1.28e-2 });
+            let boundary = Boundary::from_name(&boundary, k_mem)?;
             let start = Instant::now();
-            let (mut sim, _) = prepare(&params)?;
+            let (mut sim, params) = match &packing {
+                Some(path) => {
+                    let p = PackingFile::read(path)?;
+                    let params = SimParams {
+                        n: p.grains.radius.len(),
+                        seed,
+                        threads,
+                        mu: p.params.mu,
+                        f0: p.params.f0,
+                        ..Default::default()
+                    };
+                    (p.simulation(SKIN_FACTOR, threads), params)
+                }
+                None => {
+                    let params = SimParams {
+                        n,
+                        seed,
+                        threads,
+                        ..Default::default()
+                    };
+                    (prepare(&params)?.0, params)
+                }
+            };
+            let n = params.n;
+            let alpha = alpha.unwrap_or(if n <= 100 { 1.28e-3 } else { 1.28e-2 });
             let prep_s = start.elapsed().as_secs_f64();
-            let reference = lengths(&sim);
+            // Prepared in the rigid box; the boundary changes at t = 0.
+            sim.set_boundary(boundary)?;
+            let membrane_grains_start = sim.membrane().map(|m| m.grain_count());
+            let reference = sim.origin_box();
             let protocol = LoadingProtocol::linear(params.f0, alpha);
             let mut detector = FailureDetector::new(params.failure.clone());
             // A command per control period of 0.1 time units, as the loader sends.
@@ -222,11 +256,24 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
                     stop_at = o.time + margin;
                 }
                 rows.push(timeseries_row(&o, params.f0));
+                if rows.len() % 1000 == 0 {
+                    eprintln!(
+                        "t {:.1}: f/f0 {:.4}, strain {:.4}, E_kin {:.3e}",
+                        o.time,
+                        rows.last().unwrap()["f_over_f0"],
+                        o.deviatoric_strain,
+                        o.kinetic_grains()
+                    );
+                }
             }
             let f0 = params.f0;
             let o0 = &rows[0];
             let summary = json!({
-                "n": n, "seed": seed, "dim": 2, "boundary": "walls", "mu": params.mu, "kn": params.kn,
+                "n": n, "seed": seed, "dim": 2, "boundary": boundary.name(),
+                "k_mem": membrane_grains_start.map(|_| k_mem),
+                "membrane_grains_start": membrane_grains_start,
+                "membrane_grains_end": sim.membrane().map(|m| m.grain_count()),
+                "packing": packing, "mu": params.mu, "kn": sim.law.kn,
                 "alpha": alpha, "packing_fraction": o0["packing_fraction"],
                 "contacts_per_grain": o0["contacts_per_grain"], "rattlers": o0["rattlers"],
                 "f_fail_over_f0": failure.map(|f| f.f_fail / f0), "t_fail": failure.map(|f| f.t_fail),
@@ -252,6 +299,9 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
                     .map(|s| *s as u8)
                     .collect::<Vec<_>>());
                 last["walls"] = json!(sim.walls.position);
+                if let Some(m) = sim.membrane() {
+                    last["membrane_chains"] = json!(m.chains);
+                }
                 std::fs::write(dir.join("final_packing.json"), last.to_string())?;
             }
         }
@@ -284,10 +334,6 @@ fn write_csv(path: &std::path::Path, rows: &[serde_json::Value]) -> std::io::Res
         writeln!(f, "{}", line.join(","))?;
     }
     Ok(())
-}
-
-fn lengths(sim: &Simulation) -> [f64; 2] {
-    [sim.walls.length(0), sim.walls.length(1)]
 }
 
 fn record(sim: &Simulation) -> serde_json::Value {
