@@ -10,7 +10,7 @@ use clap::{Parser, Subcommand};
 use granular_dem2d::failure::FailureDetector;
 use granular_dem2d::observables::{Observables, TIMESERIES_COLUMNS};
 use granular_dem2d::packing::PackingFile;
-use granular_dem2d::preparation::prepare;
+use granular_dem2d::preparation::{prepare, settle as settle_under};
 use granular_dem2d::protocol::LoadingProtocol;
 use granular_dem2d::{Boundary, SimParams, Simulation, WallId};
 use serde_json::json;
@@ -79,6 +79,10 @@ enum Command {
         /// Membrane stiffness (with `--boundary membrane`).
         #[arg(long, default_value_t = Boundary::DEFAULT_K_MEM)]
         k_mem: f64,
+        /// Let the packing settle this long under the boundary, friction
+        /// off, before loading from t = 0 (0: switch at t = 0 and load).
+        #[arg(long, default_value_t = 0.0)]
+        settle: f64,
         /// Loading rate df/dt (default 1.28e-3 for N <= 100, else 1.28e-2).
         #[arg(long)]
         alpha: Option<f64>,
@@ -193,6 +197,7 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
             packing,
             boundary,
             k_mem,
+            settle,
             alpha,
             threads,
             t_max,
@@ -201,7 +206,7 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
         } => {
             let boundary = Boundary::from_name(&boundary, k_mem)?;
             let start = Instant::now();
-            let (mut sim, params) = match &packing {
+            let (sim, params) = match &packing {
                 Some(path) => {
                     let p = PackingFile::read(path)?;
                     let params = SimParams {
@@ -226,9 +231,11 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
             };
             let n = params.n;
             let alpha = alpha.unwrap_or(if n <= 100 { 1.28e-3 } else { 1.28e-2 });
+            // Prepared in the rigid box; the boundary changes at t = 0 (or
+            // at -settle, for the packing to settle under it).
+            let mut sim = settle_under(&params, sim, boundary, settle, u64::MAX, |_| true)?
+                .expect("progress never stops it");
             let prep_s = start.elapsed().as_secs_f64();
-            // Prepared in the rigid box; the boundary changes at t = 0.
-            sim.set_boundary(boundary)?;
             let membrane_grains_start = sim.membrane().map(|m| m.grain_count());
             let reference = sim.origin_box();
             let protocol = LoadingProtocol::linear(params.f0, alpha);
@@ -270,7 +277,7 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
             let o0 = &rows[0];
             let summary = json!({
                 "n": n, "seed": seed, "dim": 2, "boundary": boundary.name(),
-                "k_mem": membrane_grains_start.map(|_| k_mem),
+                "k_mem": membrane_grains_start.map(|_| k_mem), "settle": settle,
                 "membrane_grains_start": membrane_grains_start,
                 "membrane_grains_end": sim.membrane().map(|m| m.grain_count()),
                 "packing": packing, "mu": params.mu, "kn": sim.law.kn,

@@ -256,6 +256,59 @@ pub fn finish(
     Some((sim, report))
 }
 
+/// Let a packing at t = 0 (from [`finish`] or a packing file, in the rigid
+/// box) settle under another side `boundary` before loading: the boundary
+/// changes, and for `duration` time units the packing relaxes as in the
+/// last preparation phase (friction off, drag on grains without contacts),
+/// in chunks of at most `chunk` steps with `progress` as in [`finish`]. Then
+/// friction `params.mu` comes back with fresh springs at t = 0, the strain
+/// reference is the settled box and the transition counts start from zero.
+///
+/// Why: a packing made between four walls has flat sides; membranes give a
+/// pressure k_mem times their curvature, so a flat side carries no load
+/// and bulges until the membrane curves. Loaded straight away (`duration`
+/// 0: the boundary just changes at t = 0), that shape change is a large
+/// strain at once (N = 256, k_mem = 0.67: 25 % within t = 0.5).
+pub fn settle(
+    params: &SimParams,
+    mut sim: Simulation,
+    boundary: crate::membrane::Boundary,
+    duration: f64,
+    chunk: u64,
+    mut progress: impl FnMut(&Simulation) -> bool,
+) -> Result<Option<Simulation>, ParamError> {
+    if !(duration >= 0.0 && duration.is_finite()) {
+        return Err(ParamError {
+            key: "settle",
+            value: duration.to_string(),
+            reason: "must be a non-negative time",
+        });
+    }
+    let steps = (duration / sim.dt).round() as u64;
+    if steps > 0 {
+        sim.set_friction(0.0);
+    }
+    sim.set_boundary(boundary)?;
+    if steps > 0 {
+        sim.set_time(-(steps as f64) * sim.dt);
+        sim.damping = GrainDamping::Contactless(params.preparation.individual_damping);
+        let mut left = steps;
+        while left > 0 {
+            let k = left.min(chunk.max(1));
+            sim.run(k);
+            left -= k;
+            if !progress(&sim) {
+                return Ok(None);
+            }
+        }
+        sim.damping = GrainDamping::None;
+        sim.set_friction(params.mu);
+        sim.set_time(0.0);
+    }
+    sim.transitions = Default::default();
+    Ok(Some(sim))
+}
+
 /// Run the whole preparation: from the gas at `t_start` to the packing at
 /// t = 0 with friction `params.mu` switched on and fresh springs.
 pub fn prepare(params: &SimParams) -> Result<(Simulation, PreparationReport), ParamError> {

@@ -220,7 +220,7 @@ impl<L: ContactLaw> Simulation<L> {
     pub fn set_time(&mut self, t: f64) {
         self.origin_time = t;
         self.origin_step = self.step;
-        self.origin_box = std::array::from_fn(|a| self.walls.length(a));
+        self.origin_box = self.box_lengths();
     }
 
     /// Box lengths when the clock was last set (at the end of preparation:

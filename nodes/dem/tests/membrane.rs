@@ -441,3 +441,38 @@ fn bad_membranes_are_rejected() {
     assert_eq!(err.key, "boundary");
     assert_eq!(Boundary::from_name("membrane", 0.67).unwrap(), MEMBRANE);
 }
+
+/// Letting the packing settle under the membranes before t = 0
+/// (`preparation::settle`) takes up the bulging of its flat sides: loaded
+/// afterwards it strains far less than when switched at t = 0 and loaded
+/// at once.
+#[test]
+fn settling_under_membranes_takes_up_the_initial_bulge() {
+    let mut params = SimParams {
+        n: 100,
+        seed: 5,
+        ..Default::default()
+    };
+    params.preparation.t_start = -5.0;
+    params.preparation.t_global_end = -4.0;
+    let (prepared, _) = prepare(&params).expect("valid params");
+    let strain_after = |settle: f64| {
+        let copy = Simulation::from_state(prepared.state(), 1).unwrap();
+        let mut sim = dem::preparation::settle(&params, copy, MEMBRANE, settle, 5000, |_| true)
+            .unwrap()
+            .unwrap();
+        assert_eq!(sim.time(), 0.0);
+        assert_eq!(sim.mu, params.mu);
+        let l0 = sim.origin_box();
+        let cmd = LoadingProtocol::linear(0.8, 1.28e-2).command_at(0.0);
+        sim.set_command(WallId(2), cmd);
+        sim.set_command(WallId(3), cmd);
+        sim.run(20_000);
+        Observables::measure(&sim, &l0).deviatoric_strain
+    };
+    let at_once = strain_after(0.0);
+    let settled = strain_after(3.0);
+    eprintln!("strain at once {at_once}, settled {settled}");
+    assert!(at_once > 0.05, "{at_once}");
+    assert!(settled.abs() < 0.2 * at_once, "{settled} vs {at_once}");
+}
