@@ -57,6 +57,8 @@
 //! k_mem cos(theta) with theta the small angle of the end segments to the
 //! walls, whatever N.
 
+use crate::contacts::ContactSet;
+use crate::grains::GrainSet;
 use crate::math::{Vector, DIM, N_WALLS};
 use crate::params::ParamError;
 use crate::walls::WallSet;
@@ -169,22 +171,15 @@ impl Membrane {
     }
 
     /// Find the chains again if the neighbour list was rebuilt since (from
-    /// the positions of that rebuild), then evaluate the forces at
-    /// `position` and `walls`.
-    pub fn update(
-        &mut self,
-        rebuilds: u64,
-        reference: &[Vector],
-        r_min: f64,
-        position: &[Vector],
-        walls: &WallSet,
-    ) {
-        if self.found_at != Some(rebuilds) {
-            self.chains = find_chains(reference, r_min, walls);
-            self.found_at = Some(rebuilds);
+    /// the positions of that rebuild), then evaluate the forces on `grains`
+    /// at `walls`.
+    pub fn update(&mut self, contacts: &ContactSet, grains: &GrainSet, walls: &WallSet) {
+        if self.found_at != Some(contacts.rebuilds) {
+            self.chains = find_chains(&contacts.reference_position, grains.r_min(), walls);
+            self.found_at = Some(contacts.rebuilds);
             self.force.iter_mut().for_each(|f| *f = Vector::zeros());
         }
-        self.evaluate(position, walls);
+        self.evaluate(&grains.position, walls);
     }
 
     /// The membrane forces for the current chains.

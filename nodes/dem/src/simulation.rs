@@ -335,15 +335,7 @@ impl<L: ContactLaw> Simulation<L> {
     /// Chains (at a rebuild) and membrane forces at the current positions.
     fn update_membrane(&mut self) {
         if let Some(m) = &mut self.membrane {
-            let c = &self.contacts;
-            let r_min = self.grains.r_min();
-            m.update(
-                c.rebuilds,
-                &c.reference_position,
-                r_min,
-                &self.grains.position,
-                &self.walls,
-            );
+            m.update(&self.contacts, &self.grains, &self.walls);
         }
     }
 
