@@ -34,11 +34,18 @@
 //! the bisector of the angle at i, points into the sample. At a reflex
 //! (concave) vertex the force would pull the grain out of the sample; a
 //! membrane wrapped around the sample does not touch such a grain (it is
-//! not glued to it), so no force is applied there. Right after the chain is
-//! found every vertex is convex (the chain is a hull); between updates
-//! grains move and a vertex may turn reflex. The fixed ends pull on their
-//! walls with the end segments' tension (Newton's third law; along y only,
-//! the walls move along y): a few percent of f0.
+//! not glued to it) but spans over it. So at every evaluation the membrane
+//! is the chain made convex (the same hull scan over the chain's grains at
+//! their current positions, `taut`): a grain that has moved inside the
+//! chord of its neighbours gets no force and those neighbours are joined
+//! directly. Right after the chain is found every vertex is convex (the
+//! chain is a hull), and between updates this keeps the forces, as the
+//! membrane, in balance with the fixed ends (skipping the grain alone would
+//! leave a net force that sets the whole sample and both walls drifting
+//! along y, E_kin ~1e-5 against ~1e-12 in the rigid box, N = 256) and
+//! continuous (a grain leaves when it is on the chord, where its force is
+//! zero). The fixed ends pull on their walls with the end segments'
+//! tension (Newton's third law; along y only, the walls move along y).
 //!
 //! **When the chain is found.** At every rebuild of the neighbour list,
 //! from the positions of that rebuild (`ContactSet::reference_position`)
@@ -147,7 +154,10 @@ pub struct Membrane {
     pub k_mem: f64,
     /// Grains of the left and the right chain, bottom to top.
     pub chains: [Vec<u32>; 2],
-    /// Membrane force on each grain (zero off the chains).
+    /// The grains of each chain the membrane touches at the last
+    /// evaluation: the chain's convex part (see the module docs).
+    pub taut: [Vec<u32>; 2],
+    /// Membrane force on each grain (zero off `taut`).
     pub force: Vec<Vector>,
     /// Sum of the forces of each chain on its grains.
     pub side_force: [Vector; 2],
@@ -163,6 +173,7 @@ impl Membrane {
         Membrane {
             k_mem,
             chains: [Vec::new(), Vec::new()],
+            taut: [Vec::new(), Vec::new()],
             force: vec![Vector::zeros(); n],
             side_force: [Vector::zeros(); 2],
             wall_pull: [0.0; N_WALLS],
@@ -184,39 +195,38 @@ impl Membrane {
 
     /// The membrane forces for the current chains.
     pub fn evaluate(&mut self, position: &[Vector], walls: &WallSet) {
-        for chain in &self.chains {
+        for chain in &self.taut {
             for &i in chain {
                 self.force[i as usize] = Vector::zeros();
             }
         }
-        let [bottom, top] = anchors(walls);
+        let ends = anchors(walls);
         let k = self.k_mem;
         self.side_force = [Vector::zeros(); 2];
         self.wall_pull = [0.0; N_WALLS];
-        for (s, chain) in self.chains.iter().enumerate() {
-            if chain.is_empty() {
+        for s in 0..2 {
+            let side = if s == 0 { -1.0 } else { 1.0 };
+            // The membrane stretched over the chain: its convex part now.
+            self.taut[s] = hull_side(&self.chains[s], position, ends, side);
+            let taut = &self.taut[s];
+            let m = taut.len();
+            if m == 0 {
                 continue;
             }
-            // Interior on the right of the left chain (going up), on the
-            // left of the right one.
-            let side = if s == 0 { -1.0 } else { 1.0 };
-            let m = chain.len();
             let point = |q: usize| -> Vector {
                 match q {
-                    0 => bottom,
-                    _ if q == m + 1 => top,
-                    _ => position[chain[q - 1] as usize],
+                    0 => ends[0],
+                    _ if q == m + 1 => ends[1],
+                    _ => position[taut[q - 1] as usize],
                 }
             };
             let mut n_in = unit(point(1) - point(0));
             self.wall_pull[2] += k * n_in[1];
             for q in 1..=m {
                 let n_out = unit(point(q + 1) - point(q));
-                if side * cross(&n_in, &n_out) > 0.0 {
-                    let f = (n_out - n_in) * k;
-                    self.force[chain[q - 1] as usize] += f;
-                    self.side_force[s] += f;
-                }
+                let f = (n_out - n_in) * k;
+                self.force[taut[q - 1] as usize] += f;
+                self.side_force[s] += f;
                 n_in = n_out;
             }
             self.wall_pull[3] += k * n_in[1];
@@ -232,6 +242,11 @@ impl Membrane {
     /// Number of grains on the chains.
     pub fn grain_count(&self) -> usize {
         self.chains[0].len() + self.chains[1].len()
+    }
+
+    /// Number of grains the membranes touch now (`taut`).
+    pub fn taut_count(&self) -> usize {
+        self.taut[0].len() + self.taut[1].len()
     }
 
     /// L_x: the area of the polygon of the left chain (up) and the right
@@ -269,7 +284,7 @@ impl Membrane {
     /// Power of the membrane forces on grains moving at `velocity`.
     pub fn power(&self, velocity: &[Vector]) -> f64 {
         let mut p = 0.0;
-        for chain in &self.chains {
+        for chain in &self.taut {
             for &i in chain {
                 p += self.force[i as usize].dot(&velocity[i as usize]);
             }

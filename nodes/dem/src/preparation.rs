@@ -259,7 +259,8 @@ pub fn finish(
 /// Let a packing at t = 0 (from [`finish`] or a packing file, in the rigid
 /// box) settle under another side `boundary` before loading: the boundary
 /// changes, and for `duration` time units the packing relaxes as in the
-/// last preparation phase (friction off, drag on grains without contacts),
+/// preparation (friction off; drag on all grains for the first half, on
+/// grains without contacts for the second),
 /// in chunks of at most `chunk` steps with `progress` as in [`finish`]. Then
 /// friction `params.mu` comes back with fresh springs at t = 0, the strain
 /// reference is the settled box and the transition counts start from zero.
@@ -291,14 +292,27 @@ pub fn settle(
     sim.set_boundary(boundary)?;
     if steps > 0 {
         sim.set_time(-(steps as f64) * sim.dt);
-        sim.damping = GrainDamping::Contactless(params.preparation.individual_damping);
-        let mut left = steps;
-        while left > 0 {
-            let k = left.min(chunk.max(1));
-            sim.run(k);
-            left -= k;
-            if !progress(&sim) {
-                return Ok(None);
+        let q = &params.preparation;
+        // As the preparation: drag on all grains first (it stops the
+        // sample's rigid motion, which nothing else damps), then on
+        // grains without contacts.
+        let phases = [
+            (steps / 2, GrainDamping::Global(q.global_damping)),
+            (
+                steps - steps / 2,
+                GrainDamping::Contactless(q.individual_damping),
+            ),
+        ];
+        for (phase_steps, damping) in phases {
+            sim.damping = damping;
+            let mut left = phase_steps;
+            while left > 0 {
+                let k = left.min(chunk.max(1));
+                sim.run(k);
+                left -= k;
+                if !progress(&sim) {
+                    return Ok(None);
+                }
             }
         }
         sim.damping = GrainDamping::None;

@@ -99,7 +99,8 @@ fn gas_under_membranes(params: &SimParams) -> Simulation {
 }
 
 /// Every grain's membrane force: each component at most 2 k_mem, zero off
-/// the chains, and the chains' sums are the side forces.
+/// the chains, the chains' sums are the side forces, and with the pull of
+/// the fixed ends on the walls they sum to zero along y.
 fn check_force_bound(sim: &Simulation) {
     let m = sim.membrane().unwrap();
     let on_chain = |i: u32| m.chains.iter().any(|c| c.contains(&i));
@@ -122,6 +123,10 @@ fn check_force_bound(sim: &Simulation) {
         let sum: Vector = m.chains[s].iter().map(|&i| m.force[i as usize]).sum();
         assert!((sum - m.side_force[s]).norm() < 1e-12);
     }
+    // Newton's third law along y, where the fixed ends hang on the walls:
+    // no net force sets the sample and its walls drifting.
+    let net_y = m.side_force[0].y + m.side_force[1].y + m.wall_pull[2] - m.wall_pull[3];
+    assert!(net_y.abs() < 1e-12, "net vertical membrane force {net_y}");
 }
 
 /// A hand-built barrel: five grains down each side, bulging to x = 0.02 and
