@@ -47,6 +47,15 @@
 //! zero). The fixed ends pull on their walls with the end segments'
 //! tension (Newton's third law; along y only, the walls move along y).
 //!
+//! **What follows.** The end segments run along the walls, so the corner
+//! grains take the chain's ~90 deg turn: about k_mem (1, +-1) each. A flat
+//! side carries nothing (a membrane's pressure is k_mem times its
+//! curvature) and bulges until it curves; `preparation::settle` lets a
+//! packing from the rigid box take that shape before loading. The sample's
+//! rigid motion along x between the membranes is restored only through the
+//! small angles of the end segments and is not damped: E_kin keeps a floor
+//! (~1e-7 to 1e-6 at N = 256, against ~1e-12 in the rigid box).
+//!
 //! **When the chain is found.** At every rebuild of the neighbour list,
 //! from the positions of that rebuild (`ContactSet::reference_position`)
 //! and the walls then: deterministic, and saved with the state (the walls
@@ -59,9 +68,9 @@
 //! left chain up and the right chain down) over their mean height, plus the
 //! mean diameter of the chain grains (the chains run through centres); the
 //! inward force of each side is the sum of its membrane forces' x
-//! components, so sigma_x = (f_left + f_right)/2 / L_y. When every vertex is
-//! convex the sum over a chain telescopes to k_mem (n_end - n_start): 2
-//! k_mem cos(theta) with theta the small angle of the end segments to the
+//! components, so sigma_x = (f_left + f_right)/2 / L_y. Every vertex of the
+//! taut chain being convex, the sum telescopes to k_mem (n_end - n_start):
+//! 2 k_mem cos(theta) with theta the small angle of the end segments to the
 //! walls, whatever N.
 
 use crate::contacts::ContactSet;
