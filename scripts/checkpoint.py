@@ -53,7 +53,7 @@ def main() -> int:
             continue
         next_save = now + a.period
         # The step is only known from the answer: save to a fixed name, then rename.
-        tmp = a.dir / "state_saving.bin"
+        tmp = a.dir / ".saving.bin"
         future = client.call_async(SaveState.Request(path=str(tmp)))
         while not future.done() and not stop:
             rclpy.spin_once(node, timeout_sec=0.5)

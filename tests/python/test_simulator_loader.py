@@ -18,6 +18,7 @@ Small runs: N = 16, preparation from t = -2 (about a second each).
 
 import os
 import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -377,6 +378,24 @@ def test_save_state_service_saves_on_request_and_resumes(ros, processes, binarie
     again = [key(w) for w in resumed.states() if w.time >= 0]
     assert again[0][0] == saved.step and len(again) > 10
     assert again == whole
+
+
+def test_checkpoint_script_keeps_the_newest_states(ros, processes, binaries, tmp_path):
+    """scripts/checkpoint.py against a loader-driven run: saves every period
+    through ~/save_state, names each file by the step saved, keeps 2."""
+    sim = start(processes, binaries, ros.domain, "simulator", *SMALL_RUN, "-p", "t_end:=100000.0")
+    start(processes, binaries, ros.domain, "loader", "-p", "alpha:=0.0")
+    ck = processes.start([sys.executable, REPO / "scripts" / "checkpoint.py",
+                          "--service", "/simulator/save_state", "--dir", tmp_path,
+                          "--period", "0.3", "--keep", "2"], env_for(ros.domain))
+    saved = [ck.json_event("saved", 60) for _ in range(4)]
+    ck.stop()
+    steps = [e["step"] for e in saved]
+    assert steps == sorted(steps) and len(set(steps)) == 4, steps
+    assert all(e["time"] >= 0 for e in saved)
+    files = sorted(tmp_path.glob("state_*.bin"))
+    assert [f.name for f in files] == sorted(f"state_{s}.bin" for s in steps[-2:]), files
+    assert sim.popen.poll() is None, "the run went on while checkpointed"
 
 
 def test_bad_resume_file_exits_2(tmp_path, binaries, domain_id):
