@@ -1,5 +1,5 @@
 //! Stiffness-matrix analysis of a granular contact network, model.md
-//! section 7 (2D; the dimension is a type parameter, see [`Dimension`]).
+//! section 7 (2D and 3D; the dimension is a type parameter, see [`Dimension`]).
 //!
 //! Input is a plain snapshot, [`ContactNetwork`]; [`analyze`] runs the whole
 //! analysis and returns a serializable [`StiffnessReport`]. The pieces are
@@ -30,11 +30,11 @@ pub mod structure;
 pub mod system;
 pub mod trigger;
 
-pub use dimension::{Dimension, TwoD};
+pub use dimension::{Dimension, ThreeD, TwoD};
 pub use kernel::{overlap, Kernel, NullMode, NullModeChange, NullModeTracker};
 pub use network::{
-    contact_status_changes, Accelerations, Contact, ContactNetwork, ContactNetwork2, ContactStatus,
-    Grain, NetworkError, Partner, Wall,
+    contact_status_changes, Accelerations, Contact, ContactNetwork, ContactNetwork2,
+    ContactNetwork3, ContactStatus, Grain, NetworkError, Partner, Wall,
 };
 pub use report::{
     analyze, AnalysisConfig, AnalysisError, ContactCounts, EnergyBalance, StiffnessReport,

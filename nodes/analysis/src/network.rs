@@ -5,20 +5,23 @@
 //!
 //! * A contact joins grain `i` to a partner (grain `j` or a wall). Its unit
 //!   normal `n` points **from `i` towards the partner**; in 2D the tangent is
-//!   `t = (-n_y, n_x)`.
+//!   `t = (-n_y, n_x)`, in 3D the plane has the basis of
+//!   [`Dimension::tangent_basis`].
 //! * `V_n = (v_i - v_j) . n` is the rate of approach (positive when the
 //!   contact is compressed) and `V_t = (v_i - v_j) . t + r_i w_i + r_j w_j` the
-//!   slip of `i`'s surface relative to `j`'s along `t`.
+//!   slip of `i`'s surface relative to `j`'s along `t`; in 3D, per tangent
+//!   `t`, `V_t = (v_i - v_j) . t + (r_i w_i + r_j w_j) x n . t`.
 //! * `F_n >= 0` is the normal force that `i` exerts on the partner along `n`,
 //!   `F_t` the tangential force `i` exerts on `j` along `t` (the tangential
 //!   spring's tension). With these signs `dF_n = kn V_n`, `dF_t = kt V_t`, as
-//!   in model.md. A sliding contact has `F_t = s mu F_n`; `s = sign(F_t)`.
+//!   in model.md. A sliding contact has `F_t = s mu F_n`; `s = sign(F_t)`
+//!   (3D: the unit vector along `F_t`, and `dF_t = s mu kn V_n`).
 //! * A wall moves only along its normal axis. Its degree of freedom is its
 //!   velocity along its **inward** normal (positive = pushing into the box),
 //!   and its external force (rate) is the inward push, so that loading both
 //!   walls of a pair gives equal positive entries of `df_ext/dt`.
 
-use crate::dimension::{Dimension, TwoD};
+use crate::dimension::{Dimension, ThreeD, TwoD};
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use std::fmt;
@@ -32,7 +35,7 @@ pub struct Grain<D: Dimension> {
     pub angular_velocity: D::Spin,
     pub radius: f64,
     pub mass: f64,
-    /// Moment of inertia (uniform disk: `m r^2 / 2`).
+    /// Moment of inertia (uniform disk: `m r^2 / 2`; sphere: `2 m r^2 / 5`).
     pub inertia: f64,
 }
 
@@ -83,7 +86,8 @@ pub struct Contact<D: Dimension> {
     pub status: ContactStatus,
     /// `F_n >= 0`.
     pub normal_force: f64,
-    /// `F_t` (2D: along `t = (-n_y, n_x)`); ignored at wall contacts.
+    /// `F_t` (2D: along `t = (-n_y, n_x)`; 3D: a lab-frame vector in the
+    /// contact plane); ignored at wall contacts.
     pub tangential_force: D::Tangential,
     pub kn: f64,
     pub kt: f64,
@@ -114,6 +118,9 @@ pub struct ContactNetwork<D: Dimension> {
 
 /// The 2D network.
 pub type ContactNetwork2 = ContactNetwork<TwoD>;
+
+/// The 3D network.
+pub type ContactNetwork3 = ContactNetwork<ThreeD>;
 
 /// Why a snapshot cannot be analysed.
 #[derive(Clone, Debug, PartialEq)]
