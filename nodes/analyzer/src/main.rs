@@ -676,8 +676,16 @@ impl Analyzer {
         ) {
             m.precursor.add_snapshot(l);
         }
-        if self.cfg.structure.is_some() && self.structure.due(s.time) {
-            self.to_structure = Some((s.clone(), c.clone()));
+        if self.cfg.structure.is_some() {
+            if s.dim != 2 {
+                // Boxes, triangles, rolling bands and sigma_r(Theta) are 2D constructions.
+                self.structure_off(format!(
+                    "the local structure of model.md 8 is defined in 2D only, dim = {}",
+                    s.dim
+                ));
+            } else if self.structure.due(s.time) {
+                self.to_structure = Some((s.clone(), c.clone()));
+            }
         }
         let max_grains = self.cfg.stiffness.as_ref().map(|c| c.max_grains);
         if let Some(max) = max_grains.filter(|_| s.time >= 0.0) {
@@ -709,7 +717,7 @@ impl Analyzer {
             None => return self.stiffness_off("no RunDescription yet".into()),
         };
         let w = &self.recent_walls[k];
-        let network = match stiffness::network(&s, &c, w, &self.force_rates, &material) {
+        let network = match stiffness::Network::of(&s, &c, w, &self.force_rates, &material) {
             Ok(n) => n,
             Err(e) => return self.stiffness_off(e),
         };
@@ -765,7 +773,13 @@ impl Analyzer {
             None => return self.structure_off("no RunDescription yet".into()),
         };
         let w = &self.recent_walls[k];
-        let net = match stiffness::network(&s, &c, w, &self.force_rates, &material) {
+        let net = match stiffness::network::<granular_analysis::TwoD>(
+            &s,
+            &c,
+            w,
+            &self.force_rates,
+            &material,
+        ) {
             Ok(n) => n,
             Err(e) => return self.structure_off(e),
         };

@@ -314,8 +314,9 @@ impl Output {
 
 /// The last snapshot in the dem CLI's final_packing.json shape: positions,
 /// velocities, radii, per-grain E_kin, particle-particle contacts (i, j,
-/// F_n, signed F_t along t = (-n_y, n_x)) with the engine's status codes
-/// (1 closed, 2 sliding), and the wall positions x_lo, x_hi, y_lo, y_hi.
+/// F_n, signed F_t along t = (-n_y, n_x), in 3D |F_t|) with the engine's
+/// status codes (1 closed, 2 sliding), and the wall positions x_lo, x_hi,
+/// y_lo, y_hi[, z_lo, z_hi].
 /// Wall contacts come extra under `wall_contacts`.
 pub fn final_packing(s: &ParticleStates, c: &Contacts, walls: Option<&Walls>) -> Json {
     let d = c.dim.max(1) as usize;

@@ -1,27 +1,109 @@
 //! The stiffness analysis of the snapshots (model.md 7): messages to a
-//! `granular_analysis::ContactNetwork2`, a worker thread that analyses the
-//! newest snapshot (older ones waiting behind a slow analysis are dropped and
-//! counted), and the StiffnessReport message.
+//! `granular_analysis::ContactNetwork` of their dimension (disks or spheres),
+//! a worker thread that analyses the newest snapshot (older ones waiting
+//! behind a slow analysis are dropped and counted), and the StiffnessReport
+//! message.
 
 use crate::record::{wall_index, RunInfo};
 use granular_analysis::{
     analyze, classify_trigger, contact_status_changes, growth_rate, macro_stiffness, Accelerations,
-    AnalysisConfig, Contact, ContactNetwork2, ContactStatus, Grain, MacroObservation,
-    NullModeChange, NullModeTracker, Partner, Representation, StiffnessReport as Report,
-    TriggerCriteria, TriggerKind, TriggerSample, Wall,
+    AnalysisConfig, Contact, ContactNetwork, ContactNetwork2, ContactNetwork3, ContactStatus,
+    Dimension, Grain, MacroObservation, NullModeChange, NullModeTracker, Partner, Representation,
+    StiffnessReport as Report, ThreeD, TriggerCriteria, TriggerKind, TriggerSample, TwoD, Wall,
 };
 use granular_msgs::msg::{Contacts, ParticleStates, StiffnessReport, WallCommand, Walls};
 use serde_json::{json, Value as Json};
 use std::collections::{BTreeMap, VecDeque};
+use std::f64::consts::PI;
 use std::sync::{mpsc, Arc, Condvar, Mutex};
 
-/// Canonical 2D walls (Contacts.j indexes this order): name, axis, inward sign.
-const WALLS_2D: [(&str, usize, f64); 4] = [
+/// Canonical walls (Contacts.j indexes this order): name, axis, inward sign;
+/// the first `2 d` of them in `d` dimensions.
+const WALLS: [(&str, usize, f64); 6] = [
     ("x_lo", 0, 1.0),
     ("x_hi", 0, -1.0),
     ("y_lo", 1, 1.0),
     ("y_hi", 1, -1.0),
+    ("z_lo", 2, 1.0),
+    ("z_hi", 2, -1.0),
 ];
+
+/// The message layout of a dimension: how ParticleStates and Contacts
+/// arrays become the library's vectors (ParticleStates.msg, Contacts.msg).
+pub trait MsgDim: Dimension {
+    /// Entries per grain of ParticleStates.angular_velocity.
+    const SPIN_LEN: usize;
+    fn vector(x: &[f64]) -> Self::Vector;
+    fn spin(w: &[f64]) -> Self::Spin;
+    /// Mass and moment of inertia of a uniform disk or sphere.
+    fn mass_inertia(density: f64, r: f64) -> (f64, f64);
+    /// The library's `F_t` (what i exerts on j) from the message's
+    /// tangential force on i, given the library normal (from i to j).
+    fn tangential(ft_on_i: &[f64], normal: &Self::Vector) -> Self::Tangential;
+    /// Torque `c x f` of a force `f` at offset `c` from the centre.
+    fn torque(c: &[f64], f: &[f64]) -> Self::Spin;
+    fn add_spin(a: &mut Self::Spin, b: &Self::Spin);
+    fn scale_spin(a: &Self::Spin, s: f64) -> Self::Spin;
+}
+
+impl MsgDim for TwoD {
+    const SPIN_LEN: usize = 1;
+    fn vector(x: &[f64]) -> [f64; 2] {
+        [x[0], x[1]]
+    }
+    fn spin(w: &[f64]) -> f64 {
+        w[0]
+    }
+    fn mass_inertia(density: f64, r: f64) -> (f64, f64) {
+        let m = density * PI * r * r;
+        (m, 0.5 * m * r * r)
+    }
+    fn tangential(ft: &[f64], n: &[f64; 2]) -> f64 {
+        // Along t = (-n_y, n_x) of the library normal.
+        -(ft[0] * -n[1] + ft[1] * n[0])
+    }
+    fn torque(c: &[f64], f: &[f64]) -> f64 {
+        c[0] * f[1] - c[1] * f[0]
+    }
+    fn add_spin(a: &mut f64, b: &f64) {
+        *a += b;
+    }
+    fn scale_spin(a: &f64, s: f64) -> f64 {
+        a * s
+    }
+}
+
+impl MsgDim for ThreeD {
+    const SPIN_LEN: usize = 3;
+    fn vector(x: &[f64]) -> [f64; 3] {
+        [x[0], x[1], x[2]]
+    }
+    fn spin(w: &[f64]) -> [f64; 3] {
+        [w[0], w[1], w[2]]
+    }
+    fn mass_inertia(density: f64, r: f64) -> (f64, f64) {
+        let m = density * 4.0 / 3.0 * PI * r * r * r;
+        (m, 0.4 * m * r * r)
+    }
+    fn tangential(ft: &[f64], _n: &[f64; 3]) -> [f64; 3] {
+        [-ft[0], -ft[1], -ft[2]]
+    }
+    fn torque(c: &[f64], f: &[f64]) -> [f64; 3] {
+        [
+            c[1] * f[2] - c[2] * f[1],
+            c[2] * f[0] - c[0] * f[2],
+            c[0] * f[1] - c[1] * f[0],
+        ]
+    }
+    fn add_spin(a: &mut [f64; 3], b: &[f64; 3]) {
+        for (x, y) in a.iter_mut().zip(b) {
+            *x += y;
+        }
+    }
+    fn scale_spin(a: &[f64; 3], s: f64) -> [f64; 3] {
+        a.map(|x| x * s)
+    }
+}
 
 /// Contact and grain constants of the run (from the RunDescription).
 #[derive(Clone, Copy, Debug)]
@@ -84,51 +166,81 @@ impl ForceRates {
     }
 }
 
+/// The network of one snapshot, of either dimension.
+#[derive(Clone, Debug)]
+pub enum Network {
+    Two(ContactNetwork2),
+    Three(ContactNetwork3),
+}
+
+impl Network {
+    /// The network of the snapshot's dimension (ParticleStates.dim).
+    pub fn of(
+        s: &ParticleStates,
+        c: &Contacts,
+        w: &Walls,
+        rates: &ForceRates,
+        m: &Material,
+    ) -> Result<Self, String> {
+        match s.dim {
+            2 => network::<TwoD>(s, c, w, rates, m).map(Self::Two),
+            3 => network::<ThreeD>(s, c, w, rates, m).map(Self::Three),
+            d => Err(format!("ParticleStates.dim = {d}, not 2 or 3")),
+        }
+    }
+}
+
 /// The network of one snapshot. Message conventions (Contacts.msg: normal
 /// from j to i, tangential force on i) turned into the library's (normal
-/// from i to the partner, `F_t` that i exerts along `t = (-n_y, n_x)`);
-/// accelerations from the contact forces and the walls' force imbalance
-/// (no drag or gravity acts for t >= 0, model.md 4), for [2.66].
-pub fn network(
+/// from i to the partner, `F_t` that i exerts on j: 2D along `t = (-n_y,
+/// n_x)`, 3D a vector); accelerations from the contact forces and the
+/// walls' force imbalance (no drag or gravity acts for t >= 0, model.md 4),
+/// for [2.66].
+pub fn network<D: MsgDim>(
     s: &ParticleStates,
     c: &Contacts,
     w: &Walls,
     rates: &ForceRates,
     m: &Material,
-) -> Result<ContactNetwork2, String> {
-    if s.dim != 2 || c.dim != 2 {
-        return Err(format!("stiffness analysis is 2D only (dim = {})", s.dim));
+) -> Result<ContactNetwork<D>, String> {
+    let d = D::DIM;
+    if s.dim as usize != d || c.dim as usize != d {
+        return Err(format!(
+            "snapshot dim {} (particles) / {} (contacts), expected {d}",
+            s.dim, c.dim
+        ));
     }
     let n = s.n as usize;
     let len_ok = s.radius.len() == n
-        && s.position.len() == 2 * n
-        && s.velocity.len() == 2 * n
-        && s.angular_velocity.len() == n;
+        && s.position.len() == d * n
+        && s.velocity.len() == d * n
+        && s.angular_velocity.len() == D::SPIN_LEN * n;
     if !len_ok {
         return Err("ParticleStates arrays do not match n".into());
     }
-    let mut grains: Vec<Grain<granular_analysis::TwoD>> = (0..n)
+    let sl = D::SPIN_LEN;
+    let mut grains: Vec<Grain<D>> = (0..n)
         .map(|g| {
             let r = s.radius[g];
-            let mass = m.density * std::f64::consts::PI * r * r;
+            let (mass, inertia) = D::mass_inertia(m.density, r);
             Grain {
-                position: [s.position[2 * g], s.position[2 * g + 1]],
-                velocity: [s.velocity[2 * g], s.velocity[2 * g + 1]],
-                angular_velocity: s.angular_velocity[g],
+                position: D::vector(&s.position[d * g..]),
+                velocity: D::vector(&s.velocity[d * g..]),
+                angular_velocity: D::spin(&s.angular_velocity[sl * g..]),
                 radius: r,
                 mass,
-                inertia: 0.5 * mass * r * r,
+                inertia,
             }
         })
         .collect();
-    let mut walls = Vec::with_capacity(4);
-    let mut wall_acc = Vec::with_capacity(4);
-    for (name, axis, sign) in WALLS_2D {
+    let mut walls = Vec::with_capacity(2 * d);
+    let mut wall_acc = Vec::with_capacity(2 * d);
+    for (name, axis, sign) in &WALLS[..2 * d] {
         let k = wall_index(w, name).ok_or_else(|| format!("Walls has no wall '{name}'"))?;
         let at = |v: &[f64]| v.get(k).copied().unwrap_or(f64::NAN);
         walls.push(Wall {
-            axis,
-            inward_sign: sign,
+            axis: *axis,
+            inward_sign: *sign,
             position: at(&w.position),
             velocity: sign * at(&w.velocity),
             mass: m.m_wall,
@@ -140,45 +252,50 @@ pub fn network(
     let ok = c.j.len() == k
         && c.is_wall.len() == k
         && c.status.len() == k
-        && c.normal.len() == 2 * k
+        && c.normal.len() == d * k
         && c.normal_force.len() == k
-        && c.tangential_force.len() == 2 * k;
+        && c.tangential_force.len() == d * k;
     if !ok {
         return Err("Contacts arrays of unequal length".into());
     }
-    let mut force = vec![[0.0f64; 2]; n];
-    let mut torque = vec![0.0f64; n];
+    let mut force = vec![[0.0f64; 3]; n];
+    let mut torque = vec![D::spin(&[0.0; 3]); n];
     let mut contacts = Vec::with_capacity(k);
     for q in 0..k {
         let (i, j) = (c.i[q] as usize, c.j[q] as usize);
-        let nm = [c.normal[2 * q], c.normal[2 * q + 1]];
-        let ft = [c.tangential_force[2 * q], c.tangential_force[2 * q + 1]];
+        let nm = &c.normal[d * q..d * (q + 1)];
+        let ft = &c.tangential_force[d * q..d * (q + 1)];
         let f_n = c.normal_force[q];
-        if i >= n || (!c.is_wall[q] && j >= n) || (c.is_wall[q] && j >= 4) {
+        if i >= n || (!c.is_wall[q] && j >= n) || (c.is_wall[q] && j >= 2 * d) {
             return Err(format!("contact {q}: index out of range"));
         }
-        // Force on i, and the torque r x F about i's centre (contact point at
-        // x_i - r_i n_msg); j takes the opposite force at x_j + r_j n_msg.
-        let f = [f_n * nm[0] + ft[0], f_n * nm[1] + ft[1]];
-        let cross = nm[0] * ft[1] - nm[1] * ft[0];
-        force[i][0] += f[0];
-        force[i][1] += f[1];
-        torque[i] -= s.radius[i] * cross;
-        let normal = [-nm[0], -nm[1]];
+        // Force on i, and the torque about i's centre (contact point at
+        // x_i - r_i n_msg); j takes the opposite force at x_j + r_j n_msg:
+        // both torques are -r n_msg x ft.
+        let f: Vec<f64> = (0..d).map(|a| f_n * nm[a] + ft[a]).collect();
+        let tq = D::torque(nm, ft);
+        for a in 0..d {
+            force[i][a] += f[a];
+        }
+        D::add_spin(&mut torque[i], &D::scale_spin(&tq, -s.radius[i]));
+        let normal = D::vector(&nm.iter().map(|x| -x).collect::<Vec<_>>());
         let (partner, status, tangential_force) = if c.is_wall[q] {
-            (Partner::Wall(j), ContactStatus::Wall, 0.0)
+            (
+                Partner::Wall(j),
+                ContactStatus::Wall,
+                D::tangential(&[0.0; 3], &normal),
+            )
         } else {
-            force[j][0] -= f[0];
-            force[j][1] -= f[1];
-            torque[j] -= s.radius[j] * cross;
+            for a in 0..d {
+                force[j][a] -= f[a];
+            }
+            D::add_spin(&mut torque[j], &D::scale_spin(&tq, -s.radius[j]));
             let status = if c.status[q] == Contacts::SLIDING {
                 ContactStatus::Sliding
             } else {
                 ContactStatus::Closed
             };
-            // F_t that i exerts on j along t = (-n_y, n_x) of the library normal.
-            let t = [-normal[1], normal[0]];
-            (Partner::Grain(j), status, -(ft[0] * t[0] + ft[1] * t[1]))
+            (Partner::Grain(j), status, D::tangential(ft, &normal))
         };
         contacts.push(Contact {
             i,
@@ -196,13 +313,11 @@ pub fn network(
         .iter_mut()
         .enumerate()
         .map(|(g, gr)| {
-            (
-                [force[g][0] / gr.mass, force[g][1] / gr.mass],
-                torque[g] / gr.inertia,
-            )
+            let a: Vec<f64> = force[g][..d].iter().map(|f| f / gr.mass).collect();
+            (D::vector(&a), D::scale_spin(&torque[g], 1.0 / gr.inertia))
         })
         .collect();
-    Ok(ContactNetwork2 {
+    Ok(ContactNetwork {
         time: s.time,
         grains,
         walls,
@@ -217,7 +332,7 @@ pub fn network(
 /// One snapshot handed to the worker.
 pub struct Job {
     pub step: u64,
-    pub network: ContactNetwork2,
+    pub network: Network,
     /// Grain kinetic energy of the snapshot (as Observables counts it).
     pub kinetic_energy: f64,
     /// sigma_D, eps_D at the snapshot and one control period before, for k_macro.
@@ -268,7 +383,7 @@ impl Worker {
         let shared = slot.clone();
         let handle = std::thread::spawn(move || {
             let mut tracker = NullModeTracker::new();
-            let mut previous: Option<ContactNetwork2> = None;
+            let mut previous: Option<Network> = None;
             loop {
                 let (job, skipped) = {
                     let (m, cv) = &*shared;
@@ -341,16 +456,20 @@ fn analyse(
     job: &Job,
     config: &AnalysisConfig,
     tracker: &mut NullModeTracker,
-    previous: Option<&ContactNetwork2>,
+    previous: Option<&Network>,
 ) -> Result<Analysed, String> {
-    let report = analyze(&job.network, config).map_err(|e| e.to_string())?;
-    let null_modes = report.kernel.as_ref().map(|k| {
-        let motion = full_velocities(&job.network);
-        let load = full_load(&job.network);
-        tracker.observe(k, &motion, &load)
-    });
+    let (report, null_modes, status_changes) = match (&job.network, previous) {
+        (Network::Two(net), Some(Network::Two(p))) => {
+            analyse_network(net, config, tracker, Some(p))
+        }
+        (Network::Two(net), _) => analyse_network(net, config, tracker, None),
+        (Network::Three(net), Some(Network::Three(p))) => {
+            analyse_network(net, config, tracker, Some(p))
+        }
+        (Network::Three(net), _) => analyse_network(net, config, tracker, None),
+    }?;
     Ok(Analysed {
-        status_changes: previous.map_or(0, |p| contact_status_changes(p, &job.network)),
+        status_changes,
         k_macro: job
             .macro_before
             .as_ref()
@@ -360,18 +479,43 @@ fn analyse(
     })
 }
 
-/// The snapshot's velocities in the full layout (v_x, v_y, r w per grain, then walls).
-fn full_velocities(net: &ContactNetwork2) -> Vec<f64> {
+/// The report, the null-mode change against the tracker and the status
+/// changes since the previous snapshot.
+fn analyse_network<D: Dimension>(
+    net: &ContactNetwork<D>,
+    config: &AnalysisConfig,
+    tracker: &mut NullModeTracker,
+    previous: Option<&ContactNetwork<D>>,
+) -> Result<(Report, Option<NullModeChange>, usize), String> {
+    let report = analyze(net, config).map_err(|e| e.to_string())?;
+    let null_modes = report
+        .kernel
+        .as_ref()
+        .map(|k| tracker.observe(k, &full_velocities(net), &full_load(net)));
+    let changes = previous.map_or(0, |p| contact_status_changes(p, net));
+    Ok((report, null_modes, changes))
+}
+
+/// The snapshot's velocities in the full layout (`v`, `r w` per grain, then walls).
+fn full_velocities<D: Dimension>(net: &ContactNetwork<D>) -> Vec<f64> {
     net.grains
         .iter()
-        .flat_map(|g| [g.velocity[0], g.velocity[1], g.radius * g.angular_velocity])
+        .flat_map(|g| {
+            let spin = D::spin_components(&g.angular_velocity).iter();
+            g.velocity
+                .as_ref()
+                .iter()
+                .copied()
+                .chain(spin.map(|w| g.radius * w))
+                .collect::<Vec<_>>()
+        })
         .chain(net.walls.iter().map(|w| w.velocity))
         .collect()
 }
 
 /// `df_ext/dt` in the full layout (only walls are loaded).
-fn full_load(net: &ContactNetwork2) -> Vec<f64> {
-    let mut load = vec![0.0; 3 * net.grains.len()];
+fn full_load<D: Dimension>(net: &ContactNetwork<D>) -> Vec<f64> {
+    let mut load = vec![0.0; D::GRAIN_DOFS * net.grains.len()];
     load.extend(net.walls.iter().map(|w| w.external_force_rate));
     load
 }
@@ -605,10 +749,11 @@ mod tests {
             force_rate: vec![1e-3, 1e-3],
             ..Default::default()
         });
-        let net = network(&s, &c, &walls(), &rates, &material()).unwrap();
+        let net = network::<TwoD>(&s, &c, &walls(), &rates, &material()).unwrap();
         net.validate().unwrap();
         let (pp, pw) = (&net.contacts[0], &net.contacts[1]);
         assert_eq!(pp.normal, [1.0, 0.0], "from i = 0 towards its partner");
+        let _: &ContactNetwork2 = &net;
         assert_eq!(pp.status, ContactStatus::Closed);
         // Grain 1 feels -0.1 e_y; t = (0, 1): F_t = -0.1.
         assert_eq!(pp.tangential_force, -0.1);
@@ -639,6 +784,99 @@ mod tests {
         assert!((acc.walls[1] - 0.1 / 0.01).abs() < 1e-9);
     }
 
+    /// The 2D snapshot lifted to 3D (z = 0.5, the same contacts), six walls
+    /// and a spin about x on grain 0 besides.
+    fn snapshot_3d() -> (ParticleStates, Contacts, Walls) {
+        let (s2, c2) = snapshot();
+        let lift =
+            |v: &[f64], z: f64| -> Vec<f64> { v.chunks(2).flat_map(|p| [p[0], p[1], z]).collect() };
+        let s = ParticleStates {
+            dim: 3,
+            position: lift(&s2.position, 0.5),
+            velocity: vec![0.0; 6],
+            angular_velocity: vec![2.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            ..s2
+        };
+        let c = Contacts {
+            dim: 3,
+            normal: lift(&c2.normal, 0.0),
+            // On grain 0: +0.1 e_y and +0.2 e_z.
+            tangential_force: vec![0.0, 0.1, 0.2, 0.0, 0.0, 0.0],
+            ..c2
+        };
+        let mut w = walls();
+        w.dim = 3;
+        w.name.extend(["z_lo", "z_hi"].map(String::from));
+        w.position.extend([0.4, 0.6]);
+        w.velocity.extend([0.03, -0.01]);
+        w.applied_force.extend([1.0, 1.0]);
+        w.contact_force.extend([0.9, 1.0]);
+        (s, c, w)
+    }
+
+    #[test]
+    fn three_d_messages_become_the_library_network() {
+        let (s, c, w) = snapshot_3d();
+        let mut rates = ForceRates::default();
+        rates.push(&WallCommand {
+            valid_from: 0.5,
+            wall: vec!["z_lo".into(), "z_hi".into()],
+            force: vec![1.0, 1.0],
+            force_rate: vec![1e-3, 1e-3],
+            ..Default::default()
+        });
+        let net = network::<ThreeD>(&s, &c, &w, &rates, &material()).unwrap();
+        net.validate().unwrap();
+        let (pp, pw) = (&net.contacts[0], &net.contacts[1]);
+        assert_eq!(pp.normal, [1.0, 0.0, 0.0]);
+        // What grain 0 exerts on grain 1: the opposite of the force on 0.
+        assert_eq!(pp.tangential_force, [0.0, -0.1, -0.2]);
+        assert_eq!(pw.partner, Partner::Wall(1));
+        assert_eq!(pw.normal, [1.0, 0.0, 0.0]);
+        assert_eq!(net.walls.len(), 6);
+        assert_eq!((net.walls[4].axis, net.walls[5].inward_sign), (2, -1.0));
+        assert_eq!((net.walls[4].velocity, net.walls[5].velocity), (0.03, 0.01));
+        assert_eq!(
+            net.walls
+                .iter()
+                .map(|w| w.external_force_rate)
+                .collect::<Vec<_>>(),
+            [0.0, 0.0, 0.0, 0.0, 1e-3, 1e-3]
+        );
+        assert_eq!(net.grains[0].angular_velocity, [2.0, 0.0, 0.0]);
+        // Sphere of radius 0.1: m = 4/3 pi r^3, I = 2/5 m r^2.
+        let m = 4.0 / 3.0 * std::f64::consts::PI * 1e-3;
+        let i = 0.4 * m * 0.01;
+        assert!((net.grains[0].mass - m).abs() < 1e-15);
+        let acc = net.accelerations.as_ref().unwrap();
+        // Grain 0: force (-0.5, 0.1, 0.2) at offset r e_x: torque r e_x x
+        // (0, 0.1, 0.2) = r (0, -0.2, 0.1).
+        let (a0, dw0) = acc.grains[0];
+        for (got, want) in a0.iter().zip([-0.5 / m, 0.1 / m, 0.2 / m]) {
+            assert!((got - want).abs() < 1e-9 * want.abs().max(1.0));
+        }
+        for (got, want) in dw0.iter().zip([0.0, -0.02 / i, 0.01 / i]) {
+            assert!((got - want).abs() < 1e-9 * want.abs().max(1.0));
+        }
+        // Grain 1 (opposite force at -r e_x): the same torque.
+        assert!((acc.grains[1].1[1] + 0.02 / i).abs() < 1e-6);
+        // z_lo: applied 1.0, grains push 0.9.
+        assert!((acc.walls[4] - 0.1 / 0.01).abs() < 1e-9);
+        // And it analyses: 12 grain dofs plus 6 walls.
+        let report = granular_analysis::analyze(&net, &AnalysisConfig::default());
+        let Ok(report) = report else {
+            panic!("{report:?}")
+        };
+        assert_eq!(report.grains, 2);
+        // The dimension dispatch picks the same network.
+        assert!(matches!(
+            Network::of(&s, &c, &w, &rates, &material()),
+            Ok(Network::Three(n)) if n == net
+        ));
+        // A 2D Walls message cannot serve a 3D snapshot.
+        assert!(network::<ThreeD>(&s, &c, &walls(), &rates, &material()).is_err());
+    }
+
     #[test]
     fn force_rate_is_that_of_the_latest_command_in_force() {
         let mut r = ForceRates::default();
@@ -659,7 +897,7 @@ mod tests {
     #[test]
     fn the_worker_analyses_the_newest_snapshot_and_counts_the_others() {
         let (s, c) = snapshot();
-        let net = network(&s, &c, &walls(), &ForceRates::default(), &material()).unwrap();
+        let net = Network::of(&s, &c, &walls(), &ForceRates::default(), &material()).unwrap();
         let (tx, rx) = mpsc::channel();
         let mut w = Worker::start(AnalysisConfig::default(), tx, |o: Outcome| o);
         let job = |step| Job {
