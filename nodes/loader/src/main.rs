@@ -1,6 +1,7 @@
 //! `loader`: a wall force controller for the simulator. For every Walls
 //! state at t_k >= 0 it publishes the WallCommand valid from t_k for the
-//! loaded walls y_lo and y_hi (the side walls keep f0 from the preparation).
+//! loaded walls, y_lo and y_hi in 2D, z_lo and z_hi in 3D (model.md 3; from
+//! Walls.dim); the side walls keep f0 from the preparation.
 //!
 //! Protocols (`protocol`):
 //! - `linear`: f = f0 + alpha t with the parabolic start of model.md sec. 5
@@ -30,7 +31,7 @@ fn declarations() -> Declarations {
         "protocol",
         "linear",
         &["linear", "cyclic", "hold", "strain_rate"],
-        "loading protocol of the y walls",
+        "loading protocol of the loaded walls (y in 2D, z in 3D)",
     );
     d.float("f0", 0.8, "p L", "initial force (as the simulator's f0)")
         .greater_than(0.0);
@@ -190,6 +191,16 @@ fn protocol(p: &Params, n: Option<u32>) -> Protocol {
     }
 }
 
+/// The walls the load is raised on: the pair along y in 2D, along z in 3D
+/// (model.md 3).
+fn loaded_walls(dim: u8) -> [&'static str; 2] {
+    if dim == 3 {
+        ["z_lo", "z_hi"]
+    } else {
+        ["y_lo", "y_hi"]
+    }
+}
+
 fn main() {
     let startup = Startup::from_env("loader", ABOUT, &declarations());
     let params = startup.params.clone();
@@ -267,7 +278,7 @@ fn main() {
                 stamp: Time::now(),
                 sequence,
                 valid_from: w.time,
-                wall: vec!["y_lo".into(), "y_hi".into()],
+                wall: loaded_walls(w.dim).map(String::from).to_vec(),
                 force: vec![force; 2],
                 force_rate: vec![rate; 2],
             };
@@ -312,6 +323,12 @@ mod tests {
         assert!((rate - 1e-4).abs() < 1e-6, "rate {rate}");
         let lag = 1e-4 * 499.9 - history[4999];
         assert!((lag - 1e-4 * k / 2.0).abs() < 1e-5, "lag {lag}");
+    }
+
+    #[test]
+    fn the_load_goes_on_y_in_2d_and_on_z_in_3d() {
+        assert_eq!(loaded_walls(2), ["y_lo", "y_hi"]);
+        assert_eq!(loaded_walls(3), ["z_lo", "z_hi"]);
     }
 
     #[test]
