@@ -2,7 +2,7 @@
 //! command is rejected (counted per reason for /diagnostics), and the
 //! schedule of accepted commands by the time they become valid.
 
-use granular_dem2d::{ForceCommand, WallId};
+use super::dem::{ForceCommand, WallId};
 use granular_msgs::msg::WallCommand;
 
 /// Why a command was rejected. Each kind is counted apart in /diagnostics.
@@ -262,8 +262,11 @@ mod tests {
             "not finite",
         );
         is(bad(cmd(&["y_lo"], &[-1.0], &[0.0])), Negative, "negative");
+        // z_lo is a wall of the 3D box only.
+        let z = validate(&cmd(&["z_lo"], &[1.0], &[0.0]), &LIMITS);
+        assert_eq!(z.is_ok(), super::super::dem::math::DIM == 3, "{z:?}");
         is(
-            bad(cmd(&["z_lo"], &[1.0], &[0.0])),
+            bad(cmd(&["w_lo"], &[1.0], &[0.0])),
             UnknownWall,
             "unknown wall",
         );
@@ -359,8 +362,10 @@ mod tests {
 
         fn command() -> impl Strategy<Value = WallCommand> {
             let name = prop_oneof![
-                prop::sample::select(&["x_lo", "x_hi", "y_lo", "y_hi", "z_lo", "", "Y_LO"][..])
-                    .prop_map(String::from),
+                prop::sample::select(
+                    &["x_lo", "x_hi", "y_lo", "y_hi", "z_lo", "z_hi", "", "Y_LO"][..]
+                )
+                .prop_map(String::from),
                 any::<String>(),
             ];
             (

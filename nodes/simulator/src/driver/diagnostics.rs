@@ -3,7 +3,7 @@
 //! of its own every `period` and at once when a command is rejected, so
 //! that a monitor sees a rejection even while the simulator waits in lockstep.
 
-use crate::commands::{Reason, Tally};
+use super::commands::{Reason, Tally};
 use granular_msgs::builtin_interfaces::Time;
 use granular_msgs::diagnostic_msgs::{DiagnosticArray, DiagnosticStatus, KeyValue};
 use granular_msgs::std_msgs::Header;

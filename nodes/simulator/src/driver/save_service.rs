@@ -4,7 +4,7 @@
 //! waits for a command), so the saved state is one the run passes through:
 //! `resume_file` continues from it bit for bit.
 
-use granular_dem2d::Simulation;
+use super::dem::Simulation;
 use granular_msgs::srv::{SaveState, SaveStateRequest, SaveStateResponse};
 use granular_ros::{Logger, RosNode};
 use ros2_client::Server;

@@ -2,10 +2,10 @@
 //! publication (the simulator is the source of sim time, it does not run on
 //! it); `step` and `time` say which simulation state a message describes.
 
-use granular_dem2d::contact_law::{ContactLaw, ContactStatus};
-use granular_dem2d::math::{ang_components, DIM, N_WALLS};
-use granular_dem2d::observables::Observables as EngineObservables;
-use granular_dem2d::{Simulation, WallId};
+use super::dem::contact_law::{ContactLaw, ContactStatus};
+use super::dem::math::{ang_components, DIM, N_WALLS};
+use super::dem::observables::Observables as EngineObservables;
+use super::dem::{Simulation, WallId};
 use granular_msgs::builtin_interfaces::Time;
 use granular_msgs::msg::{Contacts, Observables, ParticleStates, Walls};
 
@@ -74,7 +74,7 @@ pub fn particles(sim: &Simulation) -> ParticleStates {
     let ke = (0..n)
         .map(|i| {
             0.5 * g.mass[i] * g.velocity[i].norm_squared()
-                + 0.5 * g.inertia(i) * granular_dem2d::math::ang_norm_squared(g.angular_velocity[i])
+                + 0.5 * g.inertia(i) * super::dem::math::ang_norm_squared(g.angular_velocity[i])
         })
         .collect();
     ParticleStates {
