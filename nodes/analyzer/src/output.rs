@@ -15,8 +15,9 @@ use std::path::{Path, PathBuf};
 
 /// Appended after [`TIMESERIES_COLUMNS`]: the cumulative particle-particle status
 /// transitions (model.md 2; Observables.transitions order), the wall ones
-/// that can be non-zero, and the simulator's failure flag (0/1).
-pub const EXTRA_COLUMNS: [&str; 9] = [
+/// that can be non-zero, the simulator's failure flag (0/1), and the third
+/// axis of a 3D run (sigma_z, L_z; nan in 2D).
+pub const EXTRA_COLUMNS: [&str; 11] = [
     "c_to_s",
     "s_to_c",
     "c_to_o",
@@ -26,6 +27,8 @@ pub const EXTRA_COLUMNS: [&str; 9] = [
     "wall_s_to_o",
     "wall_o_to_s",
     "failed",
+    "sigma_z",
+    "L_z",
 ];
 
 /// A number as JSON writes it (shortest round trip, exponent for tiny
@@ -76,6 +79,8 @@ pub fn csv_line(j: &Joined, n: Option<u32>) -> String {
     f.push(o.wall_transitions[4].to_string());
     f.push(o.wall_transitions[5].to_string());
     f.push(u8::from(o.failed).to_string());
+    f.push(num(at(stress, 2)));
+    f.push(num(at(length, 2)));
     f.join(",")
 }
 
