@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Plots of one biaxial run from the files in its output folder.
+"""Plots of one biaxial (2D) or triaxial (3D) run from the files in its output folder.
 
 Reads DIR/timeseries.csv, DIR/summary.json, and if present DIR/alerts.jsonl
 (one JSON alert per line, with at least "kind" and "time") and
@@ -8,7 +8,8 @@ DIR/final_packing.json (positions, radii, contacts with status). Writes:
   stress_strain.png    deviatoric stress against deviatoric strain
   ekin.png             grain kinetic energy against f/f0, log axis, precursors marked
   sliding.png          M_s / M against f/f0, precursor alerts marked
-  final_packing.png    the last packing, sliding contacts in red
+  final_packing.png    the last packing, sliding contacts in red (3D: its
+                       projection on the x-z plane, z the loaded axis)
 
 and, if DIR/stiffness.csv (the analyzer's StiffnessReports) has rows:
 
@@ -18,7 +19,8 @@ and, if DIR/stiffness.csv (the analyzer's StiffnessReports) has rows:
   delta.png            the mean error Delta = |df_ext/dt - k v|/|df_ext/dt|
                        [3.13] against f/f0 (running median over 11 reports)
 
-and, if DIR/structure.csv (the analyzer's StructureReports, model.md 8) has rows:
+and, if DIR/structure.csv (the analyzer's StructureReports, model.md 8, 2D
+only: the analyzer skips them in 3D) has rows:
 
   structure_sliding.png  the final packing's sliding contacts with the
                        Mohr-Coulomb directions (at alpha_MC to the larger
@@ -69,7 +71,8 @@ def main(out):
     alerts = []
     if (out / "alerts.jsonl").exists():
         alerts = [json.loads(line) for line in (out / "alerts.jsonl").read_text().splitlines() if line.strip()]
-    title = f"N = {summary.get('n')}, seed {summary.get('seed')}, mu = {summary.get('mu')}"
+    dim = summary.get("dim") or 2
+    title = f"N = {summary.get('n')}{' (3D)' if dim == 3 else ''}, seed {summary.get('seed')}, mu = {summary.get('mu')}"
     f = ts["f_over_f0"]
     t = ts["time"]
     t_fail = summary.get("t_fail")
@@ -135,7 +138,10 @@ def main(out):
     packing = out / "final_packing.json"
     if packing.exists():
         p = json.loads(packing.read_text())
-        x, y = p["position"][0::2], p["position"][1::2]
+        d = p.get("dim") or 2
+        # 3D: the x-z projection (spheres as their circles), walls x and z.
+        up = 1 if d == 2 else 2
+        x, y = p["position"][0::d], p["position"][up::d]
         fig, ax = plt.subplots(figsize=(6, 6))
         ax.add_collection(
             PatchCollection([Circle((a, b), r) for a, b, r in zip(x, y, p["radius"])], facecolor="0.85", edgecolor="0.4", lw=0.3)
@@ -147,7 +153,8 @@ def main(out):
         ax.add_collection(LineCollection(segs[1], colors="0.3", lw=0.5, label="non-sliding"))
         ax.add_collection(LineCollection(segs[2], colors="red", lw=1.2, label="sliding"))
         w = p.get("walls")
-        if w and len(w) >= 4:
+        if w and len(w) == 2 * d:
+            w = w[:2] + w[2 * up:2 * up + 2]
             ax.plot([w[0], w[1], w[1], w[0], w[0]], [w[2], w[2], w[3], w[3], w[2]], "k-", lw=1)
         else:  # no wall positions (e.g. no Walls message matched the snapshot)
             r = max(p["radius"])
@@ -155,8 +162,12 @@ def main(out):
         ax.set_aspect("equal")
         ax.set_xlim(w[0] - 0.02, w[1] + 0.02)
         ax.set_ylim(w[2] - 0.02, w[3] + 0.02)
+        if d == 3:
+            ax.set_xlabel("x")
+            ax.set_ylabel("z (loaded)")
         ax.legend(loc="upper right", fontsize=8)
-        ax.set_title(f"{title}, t = {p['time']:.1f}" + (f" (t_fail = {t_fail:.1f})" if t_fail else ""))
+        ax.set_title(f"{title}, t = {p['time']:.1f}" + (f" (t_fail = {t_fail:.1f})" if t_fail else "")
+                     + (": x-z projection" if d == 3 else ""))
         fig.tight_layout()
         fig.savefig(out / "final_packing.png", dpi=120)
         plt.close(fig)

@@ -1,0 +1,38 @@
+# Small 3D triaxial test (model.md sec. 3, 6): N = 94 spheres in six walls,
+# the force on the z walls raised linearly, the four side walls at f0.
+# ROS 2 params file for the simulator, loader and analyzer nodes:
+#   scripts/run.sh config/triaxial_94.yaml
+# Units are model units (shared/model.md sec. 1), in 3D: force p L^2,
+# mass rho L^3, time T = L sqrt(rho/p).
+#
+# alpha: model.md gives 1.28e-3 for N <= 100; in 3D the time step is ~2.5x
+# smaller than in 2D at this N (lighter grains), so that rate takes ~40 min
+# to failure on a 2-core machine. This quick config loads at 1.28e-2 (the
+# rate model.md uses for N > 100, still quasi-static: the loading time to
+# failure is ~100 T against a wall-grain oscillation period of ~0.01 T);
+# for the thesis rate: -p loader.alpha:=1.28e-3.
+simulator:
+  ros__parameters:
+    dim: 3
+    n: 94
+    seed: 1
+    threads: 1
+    sync_mode: lockstep
+    control_period: 0.1
+    observables_period: 0.1
+    # A 3D snapshot of N = 94 is ~12 KB; the dense stiffness analysis
+    # (570 dofs) takes a fraction of a second.
+    snapshot_period: 0.5
+    snapshot_max_rate_hz: 0.0
+    failure:
+      strain_threshold: 0.05
+    stop_after_failure: 10.0
+    t_end: 3000.0
+loader:
+  ros__parameters:
+    protocol: linear
+    f0: 0.8
+    alpha: 1.28e-2
+analyzer:
+  ros__parameters:
+    snapshot_topics: [particles, contacts]
