@@ -167,7 +167,7 @@ def main(out):
             ax.set_ylabel("z (loaded)")
         ax.legend(loc="upper right", fontsize=8)
         ax.set_title(f"{title}, t = {p['time']:.1f}" + (f" (t_fail = {t_fail:.1f})" if t_fail else "")
-                     + (": x-z projection" if d == 3 else ""))
+                     + ("\nprojection on the x-z plane" if d == 3 else ""), fontsize=10)
         fig.tight_layout()
         fig.savefig(out / "final_packing.png", dpi=120)
         plt.close(fig)
