@@ -487,7 +487,27 @@ mod tests {
         assert_eq!(f[3], "nan", "no walls: no stress");
         assert_eq!(f[10].parse::<f64>().unwrap(), 1.02e-13);
         assert_eq!(f[20], "3.75");
-        assert_eq!(&f[21..], ["1", "2", "3", "4", "5", "6", "7", "8", "0"]);
+        assert_eq!(
+            &f[21..],
+            ["1", "2", "3", "4", "5", "6", "7", "8", "0", "nan", "nan"]
+        );
+        // A 3D Walls message fills sigma_z and L_z.
+        let walls = Walls {
+            dim: 3,
+            stress: vec![1.0, 1.5, 2.5],
+            length: vec![0.7, 0.75, 0.8],
+            ..Default::default()
+        };
+        let line = csv_line(
+            &Joined {
+                walls: Some(walls),
+                ..j
+            },
+            Some(16),
+        );
+        let f: Vec<&str> = line.split(',').collect();
+        assert_eq!((f[3], f[7]), ("1.0", "0.7"));
+        assert_eq!(&f[f.len() - 2..], ["2.5", "0.8"]);
     }
 
     #[test]
