@@ -1,9 +1,9 @@
-# The stiffness-matrix analysis of one snapshot (model.md section 7, 2D),
+# The stiffness-matrix analysis of one snapshot (model.md section 7, 2D or 3D),
 # published by the analyzer at the snapshot rate (topic e.g. /stiffness).
 #
 # k = c K S c^T [2.36] of the load-bearing network: rattlers removed, one
-# generalized velocity per non-rattler grain dof (v_x, v_y, r w) plus one per
-# wall (its inward velocity). v are the simulation's velocities of the
+# generalized velocity per non-rattler grain dof ((v_x, v_y, r w) in 2D,
+# (v, r w) in 3D) plus one per wall (its inward velocity). v are the simulation's velocities of the
 # snapshot, df_ext/dt the commanded rates of the wall forces, v_th = k^+ df_ext/dt
 # [2.59-2.62]. Units are model units: stiffness p (force per length per
 # velocity-length: kn's unit), velocity sqrt(p/rho), force rate p L / T.
@@ -23,7 +23,7 @@ float64 time
 uint32 n
 # Rattlers removed before the analysis (fewer than 2 load-bearing contacts, iterated).
 uint32 rattlers
-# Size of k: 3 per non-rattler grain plus the walls (3 (N - rattlers) + 4 in 2D).
+# Size of k: 3 (2D) or 6 (3D) per non-rattler grain plus the walls (3 (N - rattlers) + 4 in 2D, 6 (N - rattlers) + 6 in 3D).
 uint32 n_dof
 # Load-bearing contacts in k: grain-grain non-sliding (C), grain-grain sliding (S), grain-wall.
 uint32 contacts_closed
@@ -31,7 +31,7 @@ uint32 contacts_sliding
 uint32 contacts_wall
 # DENSE (SVD, kernel analysed) or SPARSE (damped least squares, no kernel).
 uint8 representation
-# Hyperstatic number H = 2 C + S + W - (3 N~ - 2) [2.24-2.26], N~ = N - rattlers.
+# Hyperstatic number H = 2 C + S + W - (3 N~ - 2) [2.24-2.26], N~ = N - rattlers; 3D: 3 C + 2 S + W - (6 N~ - 3).
 int64 hyperstatic_number
 # v.k.v [force rate x velocity], and the scalar stiffness v.k.v / v.v [6.1] (NaN at rest).
 float64 vkv
@@ -55,7 +55,7 @@ float64 k_micro
 float64 k_macro
 # Delta = |df_ext/dt - k v| / |df_ext/dt| [3.13] (NaN without load).
 float64 response_error
-# Kinetic energy of grains and walls in the snapshot [p L^2].
+# Kinetic energy of grains and walls in the snapshot [p L^2; 3D p L^3].
 float64 kinetic_energy
 # Kernel of k (DENSE only, else 0): its dimension, the trivial part (rigid
 # translations, free walls), the non-trivial null modes, and how many of those

@@ -39,7 +39,7 @@ float64[] contact_force
 float64[] length
 # Normal stresses sigma_x, sigma_y[, sigma_z] from the applied forces: 2D sigma_x = f_x/L_y, sigma_y = f_y/L_x; 3D sigma_x = f_x/(L_y L_z), ...; dim entries [p].
 float64[] stress
-# Deviatoric stress sigma_d: 2D sigma_y - sigma_x [model.md 6, thesis 5.2]; 3D as thesis [10.9] with z the loading axis [p].
+# Deviatoric stress sigma_d: 2D sigma_y - sigma_x [model.md 6, thesis 5.2]; 3D sigma_z - (sigma_x + sigma_y)/2, z the loading axis [10.9] [p].
 float64 deviatoric_stress
-# Deviatoric strain eps: 2D (L_x - L_x0)/L_x0 - (L_y - L_y0)/L_y0 with L_x0, L_y0 the lengths at t = 0 [5.1]; 3D as [10.11] [dimensionless].
+# Deviatoric strain eps: 2D (L_x - L_x0)/L_x0 - (L_y - L_y0)/L_y0 with L_x0, L_y0 the lengths at t = 0 [5.1]; 3D the mean lateral strain ((L_x - L_x0)/L_x0 + (L_y - L_y0)/L_y0)/2 minus (L_z - L_z0)/L_z0 [10.11] [dimensionless].
 float64 deviatoric_strain
