@@ -5,7 +5,8 @@
 #   scripts/run.sh config/triaxial_1100.yaml
 # Units are model units (shared/model.md sec. 1), in 3D: force p L^2,
 # mass rho L^3, time T = L sqrt(rho/p).
-# Hours to failure on a 2-core machine (two engine threads help).
+# Not run to failure yet: estimated ~3 h on 2 cores (dt ~2.5e-6, 4x smaller
+# than at N = 94, and 12x the grains; from the N = 94 figures).
 simulator:
   ros__parameters:
     dim: 3

@@ -5,12 +5,12 @@
 # Units are model units (shared/model.md sec. 1), in 3D: force p L^2,
 # mass rho L^3, time T = L sqrt(rho/p).
 #
-# alpha: model.md gives 1.28e-3 for N <= 100; in 3D the time step is ~2.5x
-# smaller than in 2D at this N (lighter grains), so that rate takes ~40 min
-# to failure on a 2-core machine. This quick config loads at 1.28e-2 (the
-# rate model.md uses for N > 100, still quasi-static: the loading time to
-# failure is ~100 T against a wall-grain oscillation period of ~0.01 T);
-# for the thesis rate: -p loader.alpha:=1.28e-3.
+# alpha: model.md gives 1.28e-3 for N <= 100. This quick config loads at
+# 1.28e-2, the rate model.md uses for N > 100: measured on a shared 2-core
+# machine (seed 1), preparation ~2 min, then failure at f_fail/f0 = 2.07,
+# t_fail = 67.6, 5 min in all (dt = 9.5e-6, ~4.3e4 steps/s). At 1.28e-3 the
+# loading to failure takes ten times longer (~30 min):
+#   scripts/run.sh config/triaxial_94.yaml -p loader.alpha:=1.28e-3
 simulator:
   ros__parameters:
     dim: 3
