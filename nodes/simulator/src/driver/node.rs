@@ -22,7 +22,6 @@ use granular_msgs::rosgraph_msgs::Clock;
 use granular_msgs::{msg, topics};
 use granular_ros::{qos, RosNode, Startup};
 use ros2_client::Publisher;
-
 use std::sync::mpsc::{Receiver, RecvTimeoutError};
 use std::time::{Duration, Instant};
 
