@@ -5,8 +5,10 @@
 #   scripts/run.sh config/triaxial_1100.yaml
 # Units are model units (shared/model.md sec. 1), in 3D: force p L^2,
 # mass rho L^3, time T = L sqrt(rho/p).
-# Not run to failure yet: estimated ~3 h on 2 cores (dt ~2.5e-6, 4x smaller
-# than at N = 94, and 12x the grains; from the N = 94 figures).
+# Not run to failure yet. Measured on a shared 2-core machine: dt = 2.9e-6,
+# ~2.6e3 steps/s with 2 threads (134 s per T at the start of the
+# preparation), so the preparation takes ~2 h and the loading to failure
+# (~70 T, as at N = 94) ~3 h more.
 simulator:
   ros__parameters:
     dim: 3
