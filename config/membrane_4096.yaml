@@ -3,11 +3,12 @@
 # walls stay rigid and loaded. Otherwise as biaxial_4096.yaml (snapshots and
 # structure reports every 0.5 T, at most 2 per second; hours to failure).
 #
-# `boundary` and `k_mem` are read by the simulator once it is wired to the
-# engine's boundaries (`Simulation::set_boundary`, `preparation::settle`);
-# until then the simulator does not know these keys. `settle`: time the
-# rigid-box packing relaxes under the membranes (friction off) before
-# loading from t = 0; flat sides bulge under a membrane first.
+# `boundary`, `k_mem` and `settle` are simulator parameters (README).
+# `settle`: time the rigid-box packing relaxes under the membranes
+# (friction off) before loading from t = 0; flat sides bulge under a
+# membrane first. The analyzer skips the stiffness analysis under
+# membranes (the membrane's own stiffness is not in k yet) and runs the
+# structure analysis.
 # ROS 2 params file: simulator --ros-args --params-file config/membrane_4096.yaml
 simulator:
   ros__parameters:

@@ -152,6 +152,26 @@ pub fn declarations() -> Declarations {
             _ => spec,
         };
     }
+    d.choice(
+        "boundary",
+        "walls",
+        &["walls", "membrane"],
+        "side boundary (model.md sec. 3): walls: the rigid box; membrane (2D only): the side walls are replaced at t = 0 by membranes of the boundary grains, the top and bottom walls stay rigid and loaded",
+    );
+    d.float(
+        "k_mem",
+        0.67,
+        "p",
+        "membrane stiffness: tension of each membrane (E = k_mem L)",
+    )
+    .greater_than(0.0);
+    d.float(
+        "settle",
+        0.0,
+        "T",
+        "before loading, let the packing at t = 0 relax this long under the chosen boundary (friction off, drag as in the preparation; a flat side bulges under a membrane); then t = 0 again. 0: switch at t = 0",
+    )
+    .at_least(0.0);
     d.choice("sync_mode", "lockstep", &["lockstep", "free"], "lockstep: wait for the command valid from t_k before advancing; free: run on with the latest command");
     d.float("control_period", 0.1, "T", "sim time per command cycle: /clock, walls and the wait for a command (rounded to whole steps)").greater_than(0.0);
     d.float("observables_period", 0.1, "T", "sim time between Observables messages (published at the first control step at or after each multiple)").greater_than(0.0);

@@ -1,8 +1,9 @@
 //! The checked configuration of a run in this dimension, from the
 //! parameters that `crate::params` declares.
 
+use super::dem::math::DIM;
 use super::dem::packing::PackingFile;
-use super::dem::{LinearSpringDashpot, SimParams, SimulationState};
+use super::dem::{Boundary, LinearSpringDashpot, SimParams, SimulationState};
 use crate::params::is_engine_key;
 use granular_ros::{ParamError, Params};
 use std::path::PathBuf;
@@ -48,6 +49,10 @@ pub struct Config {
     pub save_state: Option<(PathBuf, Option<f64>)>,
     pub max_command_age: Option<f64>,
     pub diagnostics_period_s: f64,
+    /// Side boundary from t = 0 on (a resumed state keeps its own).
+    pub boundary: Boundary,
+    /// Relaxation under `boundary` before loading, in T.
+    pub settle: f64,
 }
 
 impl Config {
@@ -90,7 +95,23 @@ impl Config {
                 Some(f)
             }
         };
+        let boundary = Boundary::from_name(p.str("boundary"), p.f64("k_mem"))
+            .map_err(|e| p.error(e.key, format!("{}: {}", e.value, e.reason)))?;
+        if DIM == 3 && boundary != Boundary::RigidWalls {
+            return Err(p.error(
+                "boundary",
+                "membrane: membranes are 2D only (model.md sec. 3); use walls with dim 3",
+            ));
+        }
+        if resume.is_some() && (boundary != Boundary::RigidWalls || p.f64("settle") > 0.0) {
+            return Err(p.error(
+                "resume_file",
+                "a resumed state keeps its own boundary: give boundary or settle, not both",
+            ));
+        }
         Ok(Config {
+            boundary,
+            settle: p.f64("settle"),
             sim,
             sync_mode: if p.str("sync_mode") == "free" {
                 SyncMode::Free
@@ -149,19 +170,49 @@ mod tests {
 
     #[test]
     fn shipped_config_files_are_valid() {
+        // Each file is checked by the driver of the dimension it declares.
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config");
-        let mut seen = 0;
+        let (mut seen, mut mine) = (0, 0);
         for entry in std::fs::read_dir(&dir).unwrap() {
             let path = entry.unwrap().path();
             if path.extension().is_some_and(|e| e == "yaml") {
                 let p = declarations()
                     .resolve(&[&path], &[], "simulator", "/simulator")
                     .unwrap_or_else(|e| panic!("{e}"));
-                Config::from_params(&p).unwrap_or_else(|e| panic!("{e}"));
                 seen += 1;
+                if p.i64("dim") == DIM as i64 {
+                    Config::from_params(&p).unwrap_or_else(|e| panic!("{e}"));
+                    mine += 1;
+                }
             }
         }
-        assert!(seen >= 5, "config files found: {seen}");
+        assert!(seen >= 5 && mine >= 2, "config files found: {seen}, of dim {DIM}: {mine}");
+    }
+
+    #[test]
+    fn membranes_are_2d_and_not_given_with_a_resumed_state() {
+        let resolve = |over: &[(&str, &str)]| {
+            let over: Vec<(String, String)> =
+                over.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect();
+            declarations()
+                .resolve::<&str>(&[], &over, "simulator", "/simulator")
+                .unwrap()
+        };
+        let p = resolve(&[("boundary", "membrane"), ("k_mem", "0.5")]);
+        match Config::from_params(&p) {
+            Ok(c) => {
+                assert_eq!(DIM, 2);
+                assert_eq!(c.boundary, Boundary::Membrane { k_mem: 0.5 });
+            }
+            Err(e) => {
+                assert_eq!(DIM, 3);
+                assert_eq!(e.key, "boundary");
+            }
+        }
+        assert_eq!(
+            Config::from_params(&resolve(&[])).unwrap().boundary,
+            Boundary::RigidWalls
+        );
     }
 
     mod fuzz {

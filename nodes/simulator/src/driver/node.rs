@@ -13,7 +13,7 @@ use super::dem::failure::FailureDetector;
 use super::dem::math::{DIM, N_WALLS};
 use super::dem::observables::Observables;
 use super::dem::preparation::{self, PreparationReport};
-use super::dem::{ForceCommand, Simulation, WallId};
+use super::dem::{Boundary, ForceCommand, Simulation, WallId};
 use super::diagnostics::Diagnostics;
 use super::save_service::SaveService;
 use granular_msgs::builtin_interfaces::Time;
@@ -191,7 +191,11 @@ impl Node {
             seed: cfg.sim.seed,
             n: cfg.sim.n as u32,
             dim: DIM as u8,
-            boundary: "walls".into(),
+            boundary: match cfg.resume {
+                Some(_) => sim.boundary().name(),
+                None => cfg.boundary.name(),
+            }
+            .into(),
             sync_mode: cfg.sync_mode.name().into(),
             dt: sim.dt,
             control_period,
@@ -210,15 +214,13 @@ impl Node {
             cfg.sync_mode.name(),
         ));
 
-        let mut sim = match prep_report {
-            Some(report) => match self.prepare(sim, report) {
-                Some(sim) => sim,
-                None => {
-                    log.info("stopped during preparation");
-                    return Ok(0);
-                }
-            },
-            None => sim,
+        let resumed = cfg.resume.is_some();
+        let mut sim = match self.prepare(sim, prep_report, !resumed) {
+            Some(sim) => sim,
+            None => {
+                log.info("stopped during preparation");
+                return Ok(0);
+            }
         };
         let stale = self.commands.try_iter().count();
         if stale > 0 {
@@ -380,7 +382,17 @@ impl Node {
 
     /// Runs the preparation, publishing Observables and ParticleStates every
     /// `preparation_report_period` and logging progress; None on shutdown.
-    fn prepare(&mut self, sim: Simulation, prep_report: PreparationReport) -> Option<Simulation> {
+    /// Runs the preparation begun by `preparation::start` (if `prep_report`),
+    /// then, if `settle_boundary`, switches to the configured boundary and
+    /// lets the packing settle under it (`preparation::settle`), publishing
+    /// Observables and ParticleStates every `preparation_report_period` and
+    /// logging progress; None on shutdown.
+    fn prepare(
+        &mut self,
+        sim: Simulation,
+        prep_report: Option<PreparationReport>,
+        settle_boundary: bool,
+    ) -> Option<Simulation> {
         let cfg = self.cfg.clone();
         let report = cfg.preparation_report_period;
         let chunk = if report > 0.0 {
@@ -398,7 +410,7 @@ impl Node {
         let pubs = &self.pubs;
         let save = &self.save;
         let f0 = cfg.sim.f0;
-        preparation::finish(&cfg.sim, sim, prep_report, chunk, |sim| {
+        let mut progress = |sim: &Simulation| {
             let t = sim.time();
             if report > 0.0 {
                 let o = Observables::measure(sim, &box0);
@@ -426,8 +438,34 @@ impl Node {
                 t,
             );
             !shutdown.load(std::sync::atomic::Ordering::Relaxed)
-        })
-        .map(|(sim, _)| sim)
+        };
+        let sim = match prep_report {
+            Some(report) => preparation::finish(&cfg.sim, sim, report, chunk, &mut progress)?.0,
+            None => sim,
+        };
+        if !settle_boundary || (cfg.boundary == Boundary::RigidWalls && cfg.settle == 0.0) {
+            return Some(sim);
+        }
+        log.info(format!(
+            "boundary {} from t = 0, settling for {} T first",
+            cfg.boundary.name(),
+            cfg.settle
+        ));
+        match preparation::settle(
+            &cfg.sim,
+            sim,
+            cfg.boundary,
+            cfg.settle,
+            chunk,
+            &mut progress,
+        ) {
+            Ok(sim) => sim,
+            Err(e) => {
+                // Checked with the parameters; reaching this is a bug.
+                log.error(format!("boundary {}: {e}", cfg.boundary.name()));
+                None
+            }
+        }
     }
 
     fn publish_snapshot(&self, sim: &Simulation) {
