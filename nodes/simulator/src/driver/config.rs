@@ -186,14 +186,19 @@ mod tests {
                 }
             }
         }
-        assert!(seen >= 5 && mine >= 2, "config files found: {seen}, of dim {DIM}: {mine}");
+        assert!(
+            seen >= 5 && mine >= 2,
+            "config files found: {seen}, of dim {DIM}: {mine}"
+        );
     }
 
     #[test]
     fn membranes_are_2d_and_not_given_with_a_resumed_state() {
         let resolve = |over: &[(&str, &str)]| {
-            let over: Vec<(String, String)> =
-                over.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect();
+            let over: Vec<(String, String)> = over
+                .iter()
+                .map(|(k, v)| (k.to_string(), v.to_string()))
+                .collect();
             declarations()
                 .resolve::<&str>(&[], &over, "simulator", "/simulator")
                 .unwrap()
