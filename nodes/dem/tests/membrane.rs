@@ -387,6 +387,19 @@ fn resumed_membrane_run_continues_bit_for_bit() {
     assert_eq!(resumed.membrane(), sim.membrane());
 }
 
+/// N = 100 with a short preparation (t from -5): a small, quickly prepared
+/// packing for the loading tests.
+fn small_packing_params() -> SimParams {
+    let mut params = SimParams {
+        n: 100,
+        seed: 5,
+        ..Default::default()
+    };
+    params.preparation.t_start = -5.0;
+    params.preparation.t_global_end = -4.0;
+    params
+}
+
 /// A prepared packing loaded under membranes stays confined: at every
 /// observation no grain is more than its radius outside the membrane of the
 /// last chain update (between updates a grain moves at most skin/2 = 0.15
@@ -397,13 +410,7 @@ fn resumed_membrane_run_continues_bit_for_bit() {
 /// a sample coming apart.
 #[test]
 fn membranes_keep_a_loaded_packing_confined() {
-    let mut params = SimParams {
-        n: 100,
-        seed: 5,
-        ..Default::default()
-    };
-    params.preparation.t_start = -5.0;
-    params.preparation.t_global_end = -4.0;
+    let params = small_packing_params();
     let (mut sim, _) = prepare(&params).expect("valid params");
     sim.set_boundary(MEMBRANE).unwrap();
     let l0 = sim.origin_box();
@@ -453,13 +460,7 @@ fn bad_membranes_are_rejected() {
 /// at once.
 #[test]
 fn settling_under_membranes_takes_up_the_initial_bulge() {
-    let mut params = SimParams {
-        n: 100,
-        seed: 5,
-        ..Default::default()
-    };
-    params.preparation.t_start = -5.0;
-    params.preparation.t_global_end = -4.0;
+    let params = small_packing_params();
     let (prepared, _) = prepare(&params).expect("valid params");
     let strain_after = |settle: f64| {
         let copy = Simulation::from_state(prepared.state(), 1).unwrap();
