@@ -4,6 +4,9 @@
 mod lattice;
 
 use granular_analysis::*;
+#[path = "support/walls.rs"]
+mod walls;
+use walls::wall;
 
 const KN: f64 = 1600.0;
 const MU: f64 = 0.25;
@@ -17,17 +20,6 @@ fn disk(x: f64, y: f64, r: f64) -> Grain<TwoD> {
         radius: r,
         mass,
         inertia: 0.5 * mass * r * r,
-    }
-}
-
-fn wall(axis: usize, inward_sign: f64, position: f64) -> Wall {
-    Wall {
-        axis,
-        inward_sign,
-        position,
-        velocity: 0.0,
-        mass: 0.01,
-        external_force_rate: 0.0,
     }
 }
 

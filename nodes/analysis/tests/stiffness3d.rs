@@ -3,6 +3,9 @@
 //! `d` and `d - 1` constraints, `6 N~ - 3` degrees of freedom).
 
 use granular_analysis::*;
+#[path = "support/walls.rs"]
+mod walls;
+use walls::wall;
 
 const KN: f64 = 1600.0;
 const KT: f64 = 1200.0;
@@ -17,17 +20,6 @@ fn sphere(x: [f64; 3], r: f64) -> Grain<ThreeD> {
         radius: r,
         mass,
         inertia: 0.4 * mass * r * r,
-    }
-}
-
-fn wall(axis: usize, inward_sign: f64, position: f64) -> Wall {
-    Wall {
-        axis,
-        inward_sign,
-        position,
-        velocity: 0.0,
-        mass: 0.01,
-        external_force_rate: 0.0,
     }
 }
 
