@@ -6,9 +6,8 @@
 # `boundary`, `k_mem` and `settle` are simulator parameters (README).
 # `settle`: time the rigid-box packing relaxes under the membranes
 # (friction off) before loading from t = 0; flat sides bulge under a
-# membrane first. The analyzer skips the stiffness analysis under
-# membranes (the membrane's own stiffness is not in k yet) and runs the
-# structure analysis.
+# membrane first. The analyzer's stiffness matrix includes the
+# membranes (Walls.membrane_*: a string of tension k_mem per side).
 # ROS 2 params file: simulator --ros-args --params-file config/membrane_4096.yaml
 simulator:
   ros__parameters:

@@ -6,8 +6,11 @@
 # Per-wall arrays have one entry per wall, in the order of name. With rigid
 # walls that is the canonical order x_lo, x_hi, y_lo, y_hi[, z_lo, z_hi]
 # (indices WALL_* below, also used by Contacts.j). With the 2D membrane
-# boundary only the rigid walls y_lo, y_hi are listed, and L_x comes from the
-# membrane (the publisher documents how).
+# boundary the side walls x_lo, x_hi stay listed, frozen where they were when
+# the membranes came on: their contact_force is 0, their applied_force is the
+# inward force of the membrane on that side, and L_x comes from the
+# membranes (the publisher documents how); the membranes are described by
+# the membrane_* fields at the end.
 
 # Canonical wall indices (positions in name when all walls are rigid).
 uint8 WALL_X_LO=0
@@ -43,3 +46,15 @@ float64[] stress
 float64 deviatoric_stress
 # Deviatoric strain eps: 2D (L_x - L_x0)/L_x0 - (L_y - L_y0)/L_y0 with L_x0, L_y0 the lengths at t = 0 [5.1]; 3D the mean lateral strain ((L_x - L_x0)/L_x0 + (L_y - L_y0)/L_y0)/2 minus (L_z - L_z0)/L_z0 [10.11] [dimensionless].
 float64 deviatoric_strain
+# Membrane boundary only (2D; empty with rigid walls): the grains the left
+# and the right membrane touch at this step (their taut, convex part, model.md
+# 3), bottom to top, as indices into ParticleStates. Each membrane runs from
+# (membrane_anchor_x, position of y_lo) through these grains' centres to
+# (membrane_anchor_x, position of y_hi); grain i gets membrane_tension
+# (n_{i+1} - n_i), n_i the unit vector from point i-1 to point i.
+uint32[] membrane_left
+uint32[] membrane_right
+# x of the membranes' fixed ends: the vertical line through the box centre [L]; 0 with rigid walls.
+float64 membrane_anchor_x
+# Membrane tension k_mem (energy k_mem L, L the membrane's length) [p L]; 0 with rigid walls.
+float64 membrane_tension

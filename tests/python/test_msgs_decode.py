@@ -215,6 +215,8 @@ def test_every_type_decodes_in_rclpy(ros, processes, cargo_example):
     assert list(wl.stress) == [0.8 / 0.92, 1.6 / 0.9]
     assert wl.deviatoric_stress == 1.6 / 0.9 - 0.8 / 0.92
     assert wl.deviatoric_strain == 0.0125
+    assert (list(wl.membrane_left), list(wl.membrane_right)) == ([3, 1], [2])
+    assert (wl.membrane_anchor_x, wl.membrane_tension) == (0.5, 0.67)
 
     # --- Observables
     o = inbox.first("/test/observables")

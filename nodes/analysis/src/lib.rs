@@ -33,8 +33,8 @@ pub mod trigger;
 pub use dimension::{Dimension, ThreeD, TwoD};
 pub use kernel::{overlap, Kernel, NullMode, NullModeChange, NullModeTracker};
 pub use network::{
-    contact_status_changes, Accelerations, Contact, ContactNetwork, ContactNetwork2,
-    ContactNetwork3, ContactStatus, Grain, NetworkError, Partner, Wall,
+    contact_status_changes, Accelerations, Anchor, Contact, ContactNetwork, ContactNetwork2,
+    ContactNetwork3, ContactStatus, Grain, Membrane, NetworkError, Partner, Wall,
 };
 pub use report::{
     analyze, AnalysisConfig, AnalysisError, ContactCounts, EnergyBalance, StiffnessReport,

@@ -20,6 +20,11 @@
 //!   velocity along its **inward** normal (positive = pushing into the box),
 //!   and its external force (rate) is the inward push, so that loading both
 //!   walls of a pair gives equal positive entries of `df_ext/dt`.
+//! * A [`Membrane`] (model.md section 3) is a string of constant tension
+//!   `T = k_mem` (energy `k_mem L`) from a point fixed on one wall through
+//!   the centres of its grains to a point on another wall. The force that
+//!   grain `b` exerts on the segment from `a` to `b` is `T n` (`n` the unit
+//!   vector from `a` to `b`), and its rate is `(T / l) (I - n n^T) (v_b - v_a)`.
 
 use crate::dimension::{Dimension, ThreeD, TwoD};
 use serde::{Deserialize, Serialize};
@@ -53,6 +58,30 @@ pub struct Wall {
     pub mass: f64,
     /// Rate of the external (inward) force on the wall, `df_ext/dt`.
     pub external_force_rate: f64,
+}
+
+/// A point fixed on a wall (a membrane's end), moving with it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(bound = "")]
+pub struct Anchor<D: Dimension> {
+    /// Index into [`ContactNetwork::walls`].
+    pub wall: usize,
+    pub position: D::Vector,
+}
+
+/// A membrane's taut part (model.md section 3, 2D): from `start` through
+/// the centres of `grains`, in order, to `end`, under tension `tension`
+/// (`k_mem`); each listed grain receives `k_mem (n_{i+1} - n_i)`. List only
+/// the grains the membrane touches (its convex part), as the simulator's
+/// membranes do.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(bound = "")]
+pub struct Membrane<D: Dimension> {
+    pub start: Anchor<D>,
+    /// Indices into [`ContactNetwork::grains`].
+    pub grains: Vec<usize>,
+    pub end: Anchor<D>,
+    pub tension: f64,
 }
 
 /// The other side of a contact.
@@ -113,6 +142,9 @@ pub struct ContactNetwork<D: Dimension> {
     pub grains: Vec<Grain<D>>,
     pub walls: Vec<Wall>,
     pub contacts: Vec<Contact<D>>,
+    /// Membranes in place of side walls (none in a rigid box).
+    #[serde(default)]
+    pub membranes: Vec<Membrane<D>>,
     pub accelerations: Option<Accelerations<D>>,
 }
 
@@ -125,13 +157,30 @@ pub type ContactNetwork3 = ContactNetwork<ThreeD>;
 /// Why a snapshot cannot be analysed.
 #[derive(Clone, Debug, PartialEq)]
 pub enum NetworkError {
-    GrainIndex { contact: usize },
-    WallIndex { contact: usize },
-    WallAxis { wall: usize },
-    SelfContact { contact: usize },
-    StatusMismatch { contact: usize },
-    NotUnitNormal { contact: usize },
+    GrainIndex {
+        contact: usize,
+    },
+    WallIndex {
+        contact: usize,
+    },
+    WallAxis {
+        wall: usize,
+    },
+    SelfContact {
+        contact: usize,
+    },
+    StatusMismatch {
+        contact: usize,
+    },
+    NotUnitNormal {
+        contact: usize,
+    },
     AccelerationLength,
+    /// A membrane with an index out of range, a segment of zero length or a
+    /// tension that is negative or not finite.
+    Membrane {
+        membrane: usize,
+    },
 }
 
 impl fmt::Display for NetworkError {
@@ -157,6 +206,10 @@ impl fmt::Display for NetworkError {
             Self::AccelerationLength => {
                 write!(f, "accelerations do not match the grains and walls")
             }
+            Self::Membrane { membrane } => write!(
+                f,
+                "membrane {membrane}: index out of range, zero-length segment or bad tension"
+            ),
         }
     }
 }
@@ -200,12 +253,35 @@ impl<D: Dimension> ContactNetwork<D> {
                 return Err(NetworkError::NotUnitNormal { contact: c });
             }
         }
+        for (m, membrane) in self.membranes.iter().enumerate() {
+            let bad = NetworkError::Membrane { membrane: m };
+            if !(membrane.tension.is_finite() && membrane.tension >= 0.0)
+                || membrane.start.wall >= self.walls.len()
+                || membrane.end.wall >= self.walls.len()
+                || membrane.grains.iter().any(|&g| g >= self.grains.len())
+            {
+                return Err(bad);
+            }
+            let points = self.membrane_points(membrane);
+            if points.windows(2).any(|p| p[0] == p[1]) {
+                return Err(bad);
+            }
+        }
         if let Some(acc) = &self.accelerations {
             if acc.grains.len() != self.grains.len() || acc.walls.len() != self.walls.len() {
                 return Err(NetworkError::AccelerationLength);
             }
         }
         Ok(())
+    }
+
+    /// The points a membrane runs through: its start, its grains' centres,
+    /// its end.
+    pub fn membrane_points(&self, membrane: &Membrane<D>) -> Vec<D::Vector> {
+        std::iter::once(membrane.start.position)
+            .chain(membrane.grains.iter().map(|&g| self.grains[g].position))
+            .chain(std::iter::once(membrane.end.position))
+            .collect()
     }
 
     /// Kinetic energy of the grains (translation + rotation) and the walls.

@@ -94,7 +94,7 @@ impl<D: Dimension> StiffnessSystem<'_, D> {
     /// Sparse `k` from triplets (duplicates summed).
     pub fn assemble_sparse(&self) -> SparseColMat<usize, f64> {
         let n = self.dofs();
-        let mut triplets = Vec::with_capacity(self.blocks().len() * 36);
+        let mut triplets = Vec::with_capacity(self.block_count() * 36);
         for b in self.blocks() {
             b.for_each_entry(|p, q, val| triplets.push(Triplet::new(p, q, val)));
         }

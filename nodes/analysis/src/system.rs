@@ -2,7 +2,7 @@
 //! the per-contact blocks of `k = c K S c^T` [2.36].
 
 use crate::dimension::{Dimension, MAX_DIM, MAX_GRAIN_DOFS, MAX_TANGENTS};
-use crate::network::{ContactNetwork, ContactStatus, NetworkError, Partner};
+use crate::network::{ContactNetwork, ContactStatus, Membrane, NetworkError, Partner};
 use serde::{Deserialize, Serialize};
 
 /// Which grains carry load (model.md sections 6 and 7: rattlers are removed
@@ -11,7 +11,8 @@ use serde::{Deserialize, Serialize};
 /// Rule: a contact is *load-bearing* if `F_n > force_threshold`; contacts
 /// that are not load-bearing are left out of the whole analysis, as if open.
 /// A grain is a *rattler* if it has fewer than `min_contacts` load-bearing
-/// contacts with walls or with grains that are not rattlers; the rule is
+/// contacts with walls or with grains that are not rattlers (a grain on a
+/// membrane counts the membrane's force as one); the rule is
 /// applied repeatedly until no grain is removed, so removing one rattler can
 /// expose another. Walls are never removed.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -203,11 +204,14 @@ pub struct StiffnessSystem<'a, D: Dimension> {
     layout: DofLayout,
     rattlers: Vec<usize>,
     blocks: Vec<ContactBlock>,
+    /// One block per membrane segment (`contact` is the membrane's index).
+    segments: Vec<ContactBlock>,
 }
 
 impl<'a, D: Dimension> StiffnessSystem<'a, D> {
     /// Validates the snapshot, removes rattlers (see [`RattlerRule`]) and
-    /// builds the contact blocks.
+    /// builds the contact blocks and the membrane segments' blocks (a
+    /// segment with a rattler at either end is left out).
     pub fn new(network: &'a ContactNetwork<D>, rule: RattlerRule) -> Result<Self, NetworkError> {
         network.validate()?;
         let n = network.grains.len();
@@ -227,6 +231,9 @@ impl<'a, D: Dimension> StiffnessSystem<'a, D> {
                     }
                     Partner::Grain(_) => {}
                 }
+            }
+            for g in network.membranes.iter().flat_map(|m| &m.grains) {
+                count[*g] += active[*g] as usize;
             }
             let removed: Vec<usize> = (0..n)
                 .filter(|&g| active[g] && count[g] < rule.min_contacts)
@@ -261,12 +268,99 @@ impl<'a, D: Dimension> StiffnessSystem<'a, D> {
             })
             .map(|c| Self::block(network, &layout, c))
             .collect();
+        let segments = network
+            .membranes
+            .iter()
+            .enumerate()
+            .flat_map(|(m, membrane)| Self::membrane_blocks(network, &layout, m, membrane))
+            .collect();
         Ok(Self {
             network,
             layout,
             rattlers,
             blocks,
+            segments,
         })
+    }
+
+    /// The blocks of a membrane's segments. Segment `a -> b` of length `l`
+    /// and unit vector `n`: the force `b` exerts on it is `T n`, whose rate
+    /// is `(T / l) (I - n n^T) (v_b - v_a)` (network module docs): rows are
+    /// the tangents `t` of `n`, `V_t = (v_b - v_a) . t`, with local
+    /// stiffness `T / l`. An anchor moves with its wall, `u m` (`m` the
+    /// inward normal), so the wall's dof enters with `t . m`. The term is
+    /// the whole derivative of the membrane forces: turning the segments
+    /// under constant tension, it stiffens the transverse motions only.
+    fn membrane_blocks(
+        network: &ContactNetwork<D>,
+        layout: &DofLayout,
+        m: usize,
+        membrane: &Membrane<D>,
+    ) -> Vec<ContactBlock> {
+        #[derive(Clone, Copy)]
+        enum End {
+            Grain(usize),
+            Wall(usize),
+        }
+        let ends: Vec<End> = std::iter::once(End::Wall(membrane.start.wall))
+            .chain(membrane.grains.iter().map(|&g| End::Grain(g)))
+            .chain(std::iter::once(End::Wall(membrane.end.wall)))
+            .collect();
+        let points = network.membrane_points(membrane);
+        let d = D::DIM;
+        let mut out = Vec::new();
+        for s in 0..ends.len() - 1 {
+            let (pa, pb) = (points[s].as_ref(), points[s + 1].as_ref());
+            let delta: Vec<f64> = (0..d).map(|k| pb[k] - pa[k]).collect();
+            let l = delta.iter().map(|x| x * x).sum::<f64>().sqrt();
+            let n: Vec<f64> = delta.iter().map(|x| x / l).collect();
+            let mut block = ContactBlock {
+                contact: m,
+                ndofs: 0,
+                dofs: [0; MAX_CONTACT_DOFS],
+                rows: d - 1,
+                jac: [[0.0; MAX_CONTACT_DOFS]; MAX_ROWS],
+                local: [[0.0; MAX_ROWS]; MAX_ROWS],
+                distance: None,
+                normal_force: membrane.tension,
+                tangential_force: [0.0; MAX_TANGENTS],
+            };
+            let basis = D::tangent_basis(&n);
+            let mut complete = true;
+            for (end, sign) in [(ends[s], -1.0), (ends[s + 1], 1.0)] {
+                match end {
+                    End::Grain(g) => match layout.grain(g) {
+                        Some(o) => {
+                            for k in 0..d {
+                                let p = block.ndofs + k;
+                                block.dofs[p] = o + k;
+                                for (r, t) in basis.iter().take(d - 1).enumerate() {
+                                    block.jac[r][p] = sign * t[k];
+                                }
+                            }
+                            block.ndofs += d;
+                        }
+                        None => complete = false,
+                    },
+                    End::Wall(w) => {
+                        let wall = &network.walls[w];
+                        let p = block.ndofs;
+                        block.dofs[p] = layout.wall(w);
+                        for (r, t) in basis.iter().take(d - 1).enumerate() {
+                            block.jac[r][p] = sign * t[wall.axis] * wall.inward_sign;
+                        }
+                        block.ndofs += 1;
+                    }
+                }
+            }
+            if complete {
+                for r in 0..d - 1 {
+                    block.local[r][r] = membrane.tension / l;
+                }
+                out.push(block);
+            }
+        }
+        out
     }
 
     fn block(network: &ContactNetwork<D>, layout: &DofLayout, c: usize) -> ContactBlock {
@@ -370,8 +464,14 @@ impl<'a, D: Dimension> StiffnessSystem<'a, D> {
         self.layout.dofs()
     }
 
-    pub(crate) fn blocks(&self) -> &[ContactBlock] {
-        &self.blocks
+    /// The blocks `k` is assembled from: contacts, then membrane segments.
+    pub(crate) fn blocks(&self) -> impl Iterator<Item = &ContactBlock> + '_ {
+        self.blocks.iter().chain(&self.segments)
+    }
+
+    /// Number of blocks (contacts and membrane segments).
+    pub(crate) fn block_count(&self) -> usize {
+        self.blocks.len() + self.segments.len()
     }
 
     /// Indices (into the snapshot) of the contacts that enter `k`.
@@ -465,11 +565,11 @@ impl<'a, D: Dimension> StiffnessSystem<'a, D> {
             .collect()
     }
 
-    /// `v.k.v` as a sum over contacts (model.md section 7: no assembly needed).
+    /// `v.k.v` as a sum over contacts and membrane segments (model.md
+    /// section 7: no assembly needed).
     pub fn quadratic_form_by_contacts(&self, v: &[f64]) -> f64 {
         assert_eq!(v.len(), self.dofs(), "velocity vector has the wrong length");
-        self.blocks
-            .iter()
+        self.blocks()
             .map(|b| b.mechanical(&b.relative_velocities(v)))
             .sum()
     }
@@ -485,7 +585,8 @@ impl<'a, D: Dimension> StiffnessSystem<'a, D> {
 
     /// Hyperstatic number `H = constraints - (GRAIN_DOFS N~ - d)` [2.24-2.26]:
     /// a non-sliding particle contact gives `d` constraints, a sliding one
-    /// `d - 1`, a wall contact 1; `N~` counts non-rattlers. 2D: 2, 1, 1 and
+    /// `d - 1`, a wall contact 1; `N~` counts non-rattlers. Membranes are
+    /// forces, not constraints: they do not count. 2D: 2, 1, 1 and
     /// `3 N~ - 2`; 3D: 3, 2, 1 and `6 N~ - 3`.
     pub fn hyperstatic_number(&self) -> i64 {
         let constraints: usize = self
@@ -547,13 +648,18 @@ impl<'a, D: Dimension> StiffnessSystem<'a, D> {
         out
     }
 
-    /// Unit vectors of walls without any load-bearing contact: free dofs.
+    /// Unit vectors of walls without any load-bearing contact or membrane
+    /// end: free dofs.
     pub(crate) fn free_walls(&self) -> Vec<Vec<f64>> {
         let mut touched = vec![false; self.network.walls.len()];
         for b in &self.blocks {
             if let Partner::Wall(w) = self.network.contacts[b.contact].partner {
                 touched[w] = true;
             }
+        }
+        for m in &self.network.membranes {
+            touched[m.start.wall] = true;
+            touched[m.end.wall] = true;
         }
         (0..touched.len())
             .filter(|&w| !touched[w])

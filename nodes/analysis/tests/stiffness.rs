@@ -61,6 +61,7 @@ fn network(
         grains,
         walls,
         contacts,
+        membranes: Vec::new(),
         accelerations: None,
     }
 }

@@ -109,6 +109,7 @@ fn network(
         grains,
         walls,
         contacts,
+        membranes: Vec::new(),
         accelerations: None,
     }
 }

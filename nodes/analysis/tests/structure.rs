@@ -43,6 +43,7 @@ fn network(grains: Vec<Grain<TwoD>>) -> ContactNetwork2 {
         grains,
         walls: vec![],
         contacts: vec![],
+        membranes: Vec::new(),
         accelerations: None,
     }
 }

@@ -689,17 +689,8 @@ impl Analyzer {
         }
         let max_grains = self.cfg.stiffness.as_ref().map(|c| c.max_grains);
         if let Some(max) = max_grains.filter(|_| s.time >= 0.0) {
-            let membrane = self.info.as_ref().is_some_and(|i| i.boundary == "membrane");
             if s.n > max {
                 self.stiffness_off(format!("N = {} > stiffness.max_grains = {max}", s.n));
-            } else if membrane {
-                // The membrane forces k_mem (n_{i+1} - n_i) act on grains
-                // outside any contact: k would miss their stiffness and the
-                // free side-wall dofs would show as spurious null modes.
-                self.stiffness_off(
-                    "membrane boundary: the membrane's stiffness is not in k (model.md 7 covers walls)"
-                        .into(),
-                );
             } else if self.analysed_step.is_none_or(|a| s.step > a) {
                 self.to_analyse = Some((s.clone(), c.clone()));
                 self.dispatch_analysis();

@@ -7,9 +7,10 @@
 use crate::record::{wall_index, RunInfo};
 use granular_analysis::{
     analyze, classify_trigger, contact_status_changes, growth_rate, macro_stiffness, Accelerations,
-    AnalysisConfig, Contact, ContactNetwork, ContactNetwork2, ContactNetwork3, ContactStatus,
-    Dimension, Grain, MacroObservation, NullModeChange, NullModeTracker, Partner, Representation,
-    StiffnessReport as Report, ThreeD, TriggerCriteria, TriggerKind, TriggerSample, TwoD, Wall,
+    AnalysisConfig, Anchor, Contact, ContactNetwork, ContactNetwork2, ContactNetwork3,
+    ContactStatus, Dimension, Grain, MacroObservation, Membrane, NullModeChange, NullModeTracker,
+    Partner, Representation, StiffnessReport as Report, ThreeD, TriggerCriteria, TriggerKind,
+    TriggerSample, TwoD, Wall,
 };
 use granular_msgs::msg::{Contacts, ParticleStates, StiffnessReport, WallCommand, Walls};
 use serde_json::{json, Value as Json};
@@ -233,9 +234,18 @@ pub fn network<D: MsgDim>(
             }
         })
         .collect();
+    // Under membranes (Walls.membrane_*) the side walls are frozen, not
+    // dofs: the network has the y walls only. `index`: canonical wall
+    // (Contacts.j) to network wall.
+    let membranes = w.membrane_tension > 0.0;
+    let mut index = [None; 6];
     let mut walls = Vec::with_capacity(2 * d);
     let mut wall_acc = Vec::with_capacity(2 * d);
-    for (name, axis, sign) in &WALLS[..2 * d] {
+    for (q, (name, axis, sign)) in WALLS[..2 * d].iter().enumerate() {
+        if membranes && *axis == 0 {
+            continue;
+        }
+        index[q] = Some(walls.len());
         let k = wall_index(w, name).ok_or_else(|| format!("Walls has no wall '{name}'"))?;
         let at = |v: &[f64]| v.get(k).copied().unwrap_or(f64::NAN);
         walls.push(Wall {
@@ -269,6 +279,11 @@ pub fn network<D: MsgDim>(
         if i >= n || (!c.is_wall[q] && j >= n) || (c.is_wall[q] && j >= 2 * d) {
             return Err(format!("contact {q}: index out of range"));
         }
+        let wall = if c.is_wall[q] {
+            index[j].ok_or_else(|| format!("contact {q}: with the frozen side wall {j}"))?
+        } else {
+            0
+        };
         // Force on i, and the torque about i's centre (contact point at
         // x_i - r_i n_msg); j takes the opposite force at x_j + r_j n_msg:
         // both torques are -r n_msg x ft.
@@ -281,7 +296,7 @@ pub fn network<D: MsgDim>(
         let normal = D::vector(&nm.iter().map(|x| -x).collect::<Vec<_>>());
         let (partner, status, tangential_force) = if c.is_wall[q] {
             (
-                Partner::Wall(j),
+                Partner::Wall(wall),
                 ContactStatus::Wall,
                 D::tangential(&[0.0; 3], &normal),
             )
@@ -309,6 +324,24 @@ pub fn network<D: MsgDim>(
             mu: if c.is_wall[q] { 0.0 } else { m.mu },
         });
     }
+    let membranes = membrane_chains::<D>(w, &grains, index)?;
+    for m in &membranes {
+        let p: Vec<&[f64]> = std::iter::once(m.start.position.as_ref())
+            .chain(m.grains.iter().map(|&g| grains[g].position.as_ref()))
+            .chain(std::iter::once(m.end.position.as_ref()))
+            .collect();
+        let unit = |a: &[f64], b: &[f64]| -> Vec<f64> {
+            let v: Vec<f64> = (0..d).map(|k| b[k] - a[k]).collect();
+            let l = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+            v.iter().map(|x| x / l).collect()
+        };
+        for (q, &g) in m.grains.iter().enumerate() {
+            let (n_in, n_out) = (unit(p[q], p[q + 1]), unit(p[q + 1], p[q + 2]));
+            for a in 0..d {
+                force[g][a] += m.tension * (n_out[a] - n_in[a]);
+            }
+        }
+    }
     let acc = grains
         .iter_mut()
         .enumerate()
@@ -322,11 +355,53 @@ pub fn network<D: MsgDim>(
         grains,
         walls,
         contacts,
+        membranes,
         accelerations: Some(Accelerations {
             grains: acc,
             walls: wall_acc,
         }),
     })
+}
+
+/// The membranes of Walls.membrane_* (model.md 3): each from its fixed end
+/// on y_lo through its taut grains to its end on y_hi, at
+/// x = membrane_anchor_x; `index` maps canonical walls to network walls.
+fn membrane_chains<D: MsgDim>(
+    w: &Walls,
+    grains: &[Grain<D>],
+    index: [Option<usize>; 6],
+) -> Result<Vec<Membrane<D>>, String> {
+    if w.membrane_tension <= 0.0 {
+        return Ok(Vec::new());
+    }
+    let (lo, hi) = match (index[2], index[3]) {
+        (Some(lo), Some(hi)) if D::DIM == 2 => (lo, hi),
+        _ => return Err("membranes without y walls, or not in 2D".into()),
+    };
+    let (y_lo, y_hi) = match (w.position.get(2), w.position.get(3)) {
+        (Some(a), Some(b)) => (*a, *b),
+        _ => return Err("Walls has no y wall positions".into()),
+    };
+    let anchor = |wall, y: f64| Anchor {
+        wall,
+        position: D::vector(&[w.membrane_anchor_x, y, 0.0]),
+    };
+    [&w.membrane_left, &w.membrane_right]
+        .into_iter()
+        .filter(|chain| !chain.is_empty())
+        .map(|chain| {
+            let members: Vec<usize> = chain.iter().map(|&g| g as usize).collect();
+            if members.iter().any(|&g| g >= grains.len()) {
+                return Err("Walls.membrane_*: grain index out of range".to_string());
+            }
+            Ok(Membrane {
+                start: anchor(lo, y_lo),
+                grains: members,
+                end: anchor(hi, y_hi),
+                tension: w.membrane_tension,
+            })
+        })
+        .collect()
 }
 
 /// One snapshot handed to the worker.
@@ -782,6 +857,49 @@ mod tests {
         assert!((acc.grains[1].1 - 0.01 / i).abs() < 1e-9);
         // x_hi: applied 0.8 inward, grains push 0.7 outward.
         assert!((acc.walls[1] - 0.1 / 0.01).abs() < 1e-9);
+    }
+
+    #[test]
+    fn membranes_of_walls_enter_the_network_with_the_y_walls_only() {
+        // Grains 0 and 1 on the left membrane, anchored at x = 0.5 on the
+        // y walls; the side walls are frozen, so the grain-wall contact of
+        // the snapshot cannot be (with x_hi) and is dropped from it.
+        let (s, mut c) = snapshot();
+        c.i.truncate(1);
+        c.j.truncate(1);
+        c.status.truncate(1);
+        c.is_wall.truncate(1);
+        c.normal.truncate(2);
+        c.normal_force.truncate(1);
+        c.tangential_force.truncate(2);
+        let w = Walls {
+            membrane_left: vec![0, 1],
+            membrane_anchor_x: 0.5,
+            membrane_tension: 0.67,
+            ..walls()
+        };
+        let net = network::<TwoD>(&s, &c, &w, &ForceRates::default(), &material()).unwrap();
+        net.validate().unwrap();
+        assert_eq!(net.walls.iter().map(|w| w.axis).collect::<Vec<_>>(), [1, 1]);
+        assert_eq!(net.walls[0].velocity, 0.01);
+        let m = &net.membranes[..];
+        assert_eq!(m.len(), 1);
+        assert_eq!((m[0].start.wall, m[0].end.wall), (0, 1));
+        assert_eq!(m[0].start.position, [0.5, 0.4]);
+        assert_eq!(m[0].end.position, [0.5, 0.6]);
+        assert_eq!((m[0].grains.clone(), m[0].tension), (vec![0, 1], 0.67));
+        // Grain 0 at (0.4, 0.5): n_in from (0.5, 0.4), n_out to grain 1 =
+        // +x; its acceleration has the membrane force 0.67 (n_out - n_in)
+        // besides the contact's -0.5 e_x.
+        let mass = std::f64::consts::PI * 0.01;
+        let r = 0.5f64.sqrt();
+        let fx = -0.5 + 0.67 * (1.0 + r);
+        let acc = net.accelerations.as_ref().unwrap();
+        assert!((acc.grains[0].0[0] - fx / mass).abs() < 1e-9);
+        // A contact with a frozen side wall is an error, not a wrong dof.
+        assert!(
+            network::<TwoD>(&s, &snapshot().1, &w, &ForceRates::default(), &material()).is_err()
+        );
     }
 
     /// The 2D snapshot lifted to 3D (z = 0.5, the same contacts), six walls

@@ -297,6 +297,7 @@ mod tests {
                 contact(0, 2, false),
                 contact(1, 3, false),
             ],
+            membranes: Vec::new(),
             accelerations: None,
         }
     }

@@ -135,6 +135,10 @@ fn walls() -> Walls {
         stress: vec![0.8 / 0.92, 1.6 / 0.9],
         deviatoric_stress: 1.6 / 0.9 - 0.8 / 0.92,
         deviatoric_strain: 0.0125,
+        membrane_left: vec![3, 1],
+        membrane_right: vec![2],
+        membrane_anchor_x: 0.5,
+        membrane_tension: 0.67,
     }
 }
 

@@ -117,6 +117,7 @@ pub fn jittered_triangular(nx: usize, ny: usize, sliding: f64, seed: u64) -> Con
         grains,
         walls,
         contacts,
+        membranes: Vec::new(),
         accelerations: None,
     }
 }

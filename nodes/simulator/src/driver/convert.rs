@@ -4,6 +4,7 @@
 
 use super::dem::contact_law::{ContactLaw, ContactStatus};
 use super::dem::math::{ang_components, DIM, N_WALLS};
+use super::dem::membrane::anchors;
 use super::dem::observables::Observables as EngineObservables;
 use super::dem::{Simulation, WallId};
 use granular_msgs::builtin_interfaces::Time;
@@ -32,6 +33,22 @@ pub fn walls(sim: &Simulation, o: &EngineObservables) -> Walls {
         stress: o.stress.to_vec(),
         deviatoric_stress: o.deviatoric_stress,
         deviatoric_strain: o.deviatoric_strain,
+        ..membrane_fields(sim)
+    }
+}
+
+/// The `membrane_*` fields of Walls: the taut chains, their ends' x and
+/// k_mem (empty and 0 in a rigid box).
+fn membrane_fields(sim: &Simulation) -> Walls {
+    match sim.membrane() {
+        Some(m) => Walls {
+            membrane_left: m.taut[0].clone(),
+            membrane_right: m.taut[1].clone(),
+            membrane_anchor_x: anchors(&sim.walls)[0][0],
+            membrane_tension: m.k_mem,
+            ..Walls::default()
+        },
+        None => Walls::default(),
     }
 }
 
@@ -104,8 +121,8 @@ pub fn particles(sim: &Simulation) -> ParticleStates {
 }
 
 /// Closed and sliding grain-grain contacts (forces of the last evaluation),
-/// then grain-wall contacts (normal force recomputed from the current
-/// positions and velocities with the engine's law).
+/// then grain-wall contacts with the walls in use (normal force recomputed
+/// from the current positions and velocities with the engine's law).
 pub fn contacts(sim: &Simulation) -> Contacts {
     let g = &sim.grains;
     let c = &sim.contacts;
@@ -142,7 +159,8 @@ pub fn contacts(sim: &Simulation) -> Contacts {
     }
     let w = &sim.walls;
     for i in 0..g.len() {
-        for k in WallId::all() {
+        // Frozen side walls under membranes touch no grain.
+        for k in WallId::all().filter(|k| sim.wall_active(k.0)) {
             let a = k.axis();
             let depth = g.radius[i] + k.inward() * (w.position[k.0] - g.position[i][a]);
             if depth <= 0.0 {
