@@ -1,6 +1,6 @@
 //! The 2D pair-force kernel of the linear spring-dashpot law, the hot loop
-//! of a step: a portable scalar version and an AVX-512 version that gives
-//! the same bits.
+//! of a step: a portable scalar version, and AVX-512 (8 lanes) and AVX2
+//! (4 lanes) versions that give the same bits.
 //!
 //! Same bits because both do the same IEEE operations (+, -, *, /, sqrt,
 //! all correctly rounded) in the same order on each pair, with no fused
@@ -59,6 +59,18 @@ pub(crate) struct Pairs<'a> {
     pub load: &'a mut [PairLoad],
 }
 
+/// Whether this CPU runs the AVX2 kernel (checked once, then cached by std).
+pub(crate) fn avx2_available() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
 /// Whether this CPU runs the AVX-512 kernel (checked once, then cached by std).
 pub(crate) fn simd_available() -> bool {
     #[cfg(target_arch = "x86_64")]
@@ -74,8 +86,9 @@ pub(crate) fn simd_available() -> bool {
     }
 }
 
-/// Forces of the pairs `p`, with the AVX-512 kernel when `simd` (and the
-/// CPU has it), else the scalar one; transitions are added to `tr`.
+/// Forces of the pairs `p`, with the AVX-512 kernel when `simd` and the
+/// CPU has it, else the AVX2 one when it has that, else the scalar one;
+/// transitions are added to `tr`.
 pub(crate) fn pair_forces(c: &Coefficients, g: Grains, p: Pairs, tr: &mut Transitions, simd: bool) {
     let n = p.pairs.len();
     assert!(p.spring.len() == n && p.status.len() == n && p.load.len() == n);
@@ -87,6 +100,10 @@ pub(crate) fn pair_forces(c: &Coefficients, g: Grains, p: Pairs, tr: &mut Transi
         // SAFETY: the CPU has the features (checked above); slice lengths are
         // checked above and indices are clamped inside.
         done = unsafe { avx512::pair_forces(c, &g, p.pairs, p.spring, p.status, p.load, tr) };
+    } else if simd && ng > 0 && avx2_available() {
+        // SAFETY: the CPU has AVX2 (checked above); slice lengths are checked
+        // above and indices are clamped inside.
+        done = unsafe { avx2::pair_forces(c, &g, p.pairs, p.spring, p.status, p.load, tr) };
     }
     #[cfg(not(target_arch = "x86_64"))]
     let _ = simd;
@@ -357,6 +374,254 @@ mod avx512 {
             _mm512_storeu_pd(out.add(16), _mm512_shuffle_f64x2::<0x88>(ac_hi, bd_hi));
             _mm512_storeu_pd(out.add(24), _mm512_shuffle_f64x2::<0xdd>(ac_hi, bd_hi));
             k += 8;
+        }
+        n
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use super::{Coefficients, Grains};
+    use crate::contact_law::ContactStatus;
+    use crate::contacts::{PairLoad, Transitions};
+    use std::arch::x86_64::*;
+
+    const _: () = assert!(std::mem::size_of::<PairLoad>() == 32);
+    const _: () = assert!(std::mem::size_of::<ContactStatus>() == 1);
+
+    /// Byte `l` set to 1 for each bit `l` of a 4-lane mask: the status
+    /// codes of 4 pairs as one little-endian `u32`.
+    const SPREAD: [u32; 16] = {
+        let mut t = [0u32; 16];
+        let mut m = 0;
+        while m < 16 {
+            let mut l = 0;
+            while l < 4 {
+                if m & (1 << l) != 0 {
+                    t[m] |= 1 << (8 * l);
+                }
+                l += 1;
+            }
+            m += 1;
+        }
+        t
+    };
+
+    fn status_of(b: u8) -> ContactStatus {
+        match b {
+            0 => ContactStatus::Open,
+            1 => ContactStatus::Closed,
+            _ => ContactStatus::Sliding,
+        }
+    }
+
+    /// `a_i - a_j` for the (x, y) of 4 pairs, as x and y vectors of 4 lanes.
+    #[inline(always)]
+    unsafe fn differences(base: *const f64, i: [usize; 4], j: [usize; 4]) -> (__m256d, __m256d) {
+        let d = |l: usize| {
+            _mm_sub_pd(
+                _mm_loadu_pd(base.add(2 * i[l])),
+                _mm_loadu_pd(base.add(2 * j[l])),
+            )
+        };
+        // a = (d0, d2), b = (d1, d3) as 128-bit halves; unpack per half.
+        let a = _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(d(0)), d(2));
+        let b = _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(d(1)), d(3));
+        (_mm256_unpacklo_pd(a, b), _mm256_unpackhi_pd(a, b))
+    }
+
+    #[inline(always)]
+    unsafe fn lanes(base: *const f64, i: [usize; 4]) -> __m256d {
+        _mm256_set_pd(
+            *base.add(i[3]),
+            *base.add(i[2]),
+            *base.add(i[1]),
+            *base.add(i[0]),
+        )
+    }
+
+    /// Geometry of a group of 4 pairs, from the first pass of a batch.
+    #[derive(Clone, Copy)]
+    struct Geometry {
+        nx: __m256d,
+        ny: __m256d,
+        overlap: __m256d,
+        /// |d|^2 q = |d|/(r_i + r_j), the overlap factor of [2.4].
+        d2q: __m256d,
+        ri: __m256d,
+        rj: __m256d,
+        touching: __m256d,
+    }
+
+    /// Groups of 4 pairs per batch: the first pass (positions, the square
+    /// root and the division) runs over the whole batch before the second
+    /// (velocities, springs, forces), so that the long latency of the
+    /// divider is overlapped between independent groups.
+    const BATCH: usize = 16;
+
+    /// The grain indices of the 4 pairs from `p`, clamped to `last`.
+    #[inline(always)]
+    unsafe fn indices(p: *const [u32; 2], last: usize) -> ([usize; 4], [usize; 4]) {
+        let i = std::array::from_fn(|l| ((*p.add(l))[0] as usize).min(last));
+        let j = std::array::from_fn(|l| ((*p.add(l))[1] as usize).min(last));
+        (i, j)
+    }
+
+    /// Pairs in groups of 4 lanes; returns how many were done (a multiple
+    /// of 4), the caller does the rest. The same operations, in the same
+    /// order, as `one_pair` (no fused multiply-add).
+    ///
+    /// # Safety
+    /// The CPU must have AVX2; `spring`, `status` and `load` as long as
+    /// `pairs`; the grain slices of one length, at least 1.
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn pair_forces(
+        c: &Coefficients,
+        g: &Grains,
+        pairs: &[[u32; 2]],
+        spring: &mut [f64],
+        status: &mut [ContactStatus],
+        load: &mut [PairLoad],
+        tr: &mut Transitions,
+    ) -> usize {
+        let n = pairs.len() / 4 * 4;
+        let last = g.radius.len() - 1;
+        let pos = g.position.as_ptr() as *const f64;
+        let vel = g.velocity.as_ptr() as *const f64;
+        let (omega, radius) = (g.omega.as_ptr(), g.radius.as_ptr());
+        let zero = _mm256_setzero_pd();
+        let one = _mm256_set1_pd(1.0);
+        let sign = _mm256_set1_pd(-0.0);
+        let neg_kn = _mm256_set1_pd(c.neg_kn);
+        let kt = _mm256_set1_pd(c.kt);
+        let inv_kt = _mm256_set1_pd(c.inv_kt);
+        let gamma_n = _mm256_set1_pd(c.gamma_n);
+        let gamma_t = _mm256_set1_pd(c.gamma_t);
+        let mu = _mm256_set1_pd(c.mu);
+        let dt = _mm256_set1_pd(c.dt);
+        let slide = _mm256_set1_pd(c.slide);
+        let neg = |a: __m256d| _mm256_xor_pd(a, sign);
+        let mut geometry = [Geometry {
+            nx: zero,
+            ny: zero,
+            overlap: zero,
+            d2q: zero,
+            ri: zero,
+            rj: zero,
+            touching: zero,
+        }; BATCH];
+        let mut k0 = 0;
+        while k0 < n {
+            let groups = ((n - k0) / 4).min(BATCH);
+            // SAFETY (both passes): k0 + 4 groups <= n <= the length of every
+            // per-pair slice; grain indices are clamped to the grain slices.
+            for (b, geo) in geometry[..groups].iter_mut().enumerate() {
+                let (i, j) = indices(pairs.as_ptr().add(k0 + 4 * b), last);
+                let (dx, dy) = differences(pos, i, j);
+                let ri = lanes(radius, i);
+                let rj = lanes(radius, j);
+                let d2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
+                let rsum = _mm256_add_pd(ri, rj);
+                let touching = _mm256_cmp_pd::<_CMP_LT_OQ>(d2, _mm256_mul_pd(rsum, rsum));
+                let dist = _mm256_sqrt_pd(d2);
+                let q = _mm256_div_pd(one, _mm256_mul_pd(dist, rsum));
+                let inv = _mm256_mul_pd(q, rsum);
+                *geo = Geometry {
+                    nx: _mm256_mul_pd(dx, inv),
+                    ny: _mm256_mul_pd(dy, inv),
+                    overlap: _mm256_sub_pd(dist, rsum),
+                    d2q: _mm256_mul_pd(d2, q),
+                    ri,
+                    rj,
+                    touching,
+                };
+            }
+            for (b, geo) in geometry[..groups].iter().enumerate() {
+                let k = k0 + 4 * b;
+                let touching_v = geo.touching;
+                let touching = _mm256_movemask_pd(touching_v) as usize;
+                let old = (status.as_ptr().add(k) as *const u32).read_unaligned();
+                let mut new = 0u32;
+                let (mut fx, mut fy, mut ft, mut normal, mut s) = (zero, zero, zero, zero, zero);
+                if touching != 0 {
+                    let (nx, ny) = (geo.nx, geo.ny);
+                    let (i, j) = indices(pairs.as_ptr().add(k), last);
+                    let (vx, vy) = differences(vel, i, j);
+                    let wi = lanes(omega, i);
+                    let wj = lanes(omega, j);
+                    let overlap_rate = _mm256_add_pd(_mm256_mul_pd(vx, nx), _mm256_mul_pd(vy, ny));
+                    let spin = _mm256_add_pd(_mm256_mul_pd(wi, geo.ri), _mm256_mul_pd(wj, geo.rj));
+                    let tof = _mm256_sub_pd(_mm256_mul_pd(nx, vy), _mm256_mul_pd(ny, vx));
+                    let rate = _mm256_sub_pd(_mm256_mul_pd(tof, geo.d2q), spin);
+                    let fn_trial = _mm256_sub_pd(
+                        _mm256_mul_pd(neg_kn, geo.overlap),
+                        _mm256_mul_pd(gamma_n, overlap_rate),
+                    );
+                    normal = _mm256_and_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(fn_trial, zero), fn_trial);
+                    s = _mm256_add_pd(
+                        _mm256_loadu_pd(spring.as_ptr().add(k)),
+                        _mm256_mul_pd(rate, dt),
+                    );
+                    let damp = _mm256_mul_pd(rate, gamma_t);
+                    let trial = neg(_mm256_add_pd(_mm256_mul_pd(s, kt), damp));
+                    let trial2 = _mm256_mul_pd(trial, trial);
+                    let cap = _mm256_mul_pd(mu, normal);
+                    let sliding_v = _mm256_and_pd(
+                        _mm256_and_pd(
+                            _mm256_cmp_pd::<_CMP_GE_OQ>(
+                                trial2,
+                                _mm256_mul_pd(_mm256_mul_pd(cap, cap), slide),
+                            ),
+                            _mm256_cmp_pd::<_CMP_GT_OQ>(trial2, zero),
+                        ),
+                        touching_v,
+                    );
+                    let sliding = _mm256_movemask_pd(sliding_v) as usize;
+                    // Capped lanes, blended in without a branch (the lanes that
+                    // slide change from group to group): copysign(cap, trial),
+                    // cap >= 0, and the spring shortened to match.
+                    let capped = _mm256_or_pd(cap, _mm256_and_pd(trial, sign));
+                    let shortened = _mm256_mul_pd(neg(_mm256_add_pd(capped, damp)), inv_kt);
+                    ft = _mm256_blendv_pd(trial, capped, sliding_v);
+                    s = _mm256_blendv_pd(s, shortened, sliding_v);
+                    let idle = _mm256_movemask_pd(_mm256_and_pd(
+                        _mm256_cmp_pd::<_CMP_EQ_OQ>(trial2, zero),
+                        _mm256_cmp_pd::<_CMP_EQ_OQ>(cap, zero),
+                    )) as usize;
+                    // Closed = 1 where touching, Sliding = 2 where also sliding or idle.
+                    new = SPREAD[touching] + SPREAD[(sliding | idle) & touching];
+                    // Open lanes: zero force, spring and normal force.
+                    ft = _mm256_and_pd(touching_v, ft);
+                    s = _mm256_and_pd(touching_v, s);
+                    normal = _mm256_and_pd(touching_v, normal);
+                    fx = _mm256_add_pd(_mm256_mul_pd(nx, normal), _mm256_mul_pd(neg(ny), ft));
+                    fy = _mm256_add_pd(_mm256_mul_pd(ny, normal), _mm256_mul_pd(nx, ft));
+                    fx = _mm256_and_pd(touching_v, fx);
+                    fy = _mm256_and_pd(touching_v, fy);
+                }
+                if new != old {
+                    for l in 0..4 {
+                        let (a, b) = ((old >> (8 * l)) as u8, (new >> (8 * l)) as u8);
+                        if a != b {
+                            tr.record(status_of(a), status_of(b));
+                        }
+                    }
+                }
+                // Only codes 0, 1, 2 are written: valid `ContactStatus` values.
+                (status.as_mut_ptr().add(k) as *mut u32).write_unaligned(new);
+                _mm256_storeu_pd(spring.as_mut_ptr().add(k), s);
+                // Transpose (fx, fy, ft, normal) x 4 lanes into 4 `PairLoad`s.
+                let t0 = _mm256_unpacklo_pd(fx, fy);
+                let t1 = _mm256_unpackhi_pd(fx, fy);
+                let t2 = _mm256_unpacklo_pd(ft, normal);
+                let t3 = _mm256_unpackhi_pd(ft, normal);
+                let out = load.as_mut_ptr().add(k) as *mut f64;
+                _mm256_storeu_pd(out, _mm256_permute2f128_pd::<0x20>(t0, t2));
+                _mm256_storeu_pd(out.add(4), _mm256_permute2f128_pd::<0x20>(t1, t3));
+                _mm256_storeu_pd(out.add(8), _mm256_permute2f128_pd::<0x31>(t0, t2));
+                _mm256_storeu_pd(out.add(12), _mm256_permute2f128_pd::<0x31>(t1, t3));
+            }
+            k0 += 4 * groups;
         }
         n
     }
