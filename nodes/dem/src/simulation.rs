@@ -679,12 +679,15 @@ impl<L: ContactLaw> Simulation<L> {
             let membrane_force = membrane_force.map(|m| &m[r.clone()]);
             let start = &slots.start[r.start..r.end + 1];
             assert!(radius.len() == m0 && position.len() == m0 && start.len() == m0 + 1);
-            let simd = simd && simd_available();
+            let simd = if simd { simd_level() } else { SimdLevel::None };
+            // Grains that need the second loop whatever their walls.
+            let every_grain = membrane_force.is_some() || damping != GrainDamping::None;
             for chunk in (0..m0).step_by(BLOCK) {
                 let chunk = chunk..(chunk + BLOCK).min(m0);
+                // Gather in a fixed order; -F for the pair's second grain (a
+                // product with -1 is exact: the same bits as f -= F). A tight
+                // loop of its own, so that the sums of successive grains overlap.
                 for k in chunk.clone() {
-                    // Gather in a fixed order; -F for the pair's second grain
-                    // (a product with -1 is exact: the same bits as f -= F).
                     let mut f = Vector::zeros();
                     let mut m = ang_zero();
                     for &e in &slots.entries[start[k] as usize..start[k + 1] as usize] {
@@ -695,17 +698,27 @@ impl<L: ContactLaw> Simulation<L> {
                         f += l.force * SIGN[(e >> 31) as usize];
                         m += l.moment;
                     }
+                    force[k] = f;
+                    torque[k] = m * -radius[k];
+                }
+                // Then, in the same order per grain, what else acts on it:
+                // membrane, walls (the few grains within reach of one), drag.
+                for k in chunk.clone() {
+                    let candidates = near[k];
+                    let old = touch[k];
+                    if (candidates | old) == 0 && !every_grain {
+                        continue;
+                    }
+                    let mut f = force[k];
                     if let Some(mf) = membrane_force {
                         f += mf[k];
                     }
                     let ri = radius[k];
-                    let tq = m * -ri;
                     let x = position[k];
                     let v = velocity[k];
-                    // Frictionless wall contacts for the few grains within reach
-                    // of a wall (out of line: `f` stays in registers here).
+                    // Frictionless wall contacts (out of line: `f` stays in
+                    // registers here).
                     let mut bits = 0u8;
-                    let candidates = near[k];
                     if candidates != 0 {
                         (f, bits) = wall_contacts(
                             law,
@@ -718,7 +731,6 @@ impl<L: ContactLaw> Simulation<L> {
                             &mut sums[k / BLOCK],
                         );
                     }
-                    let old = touch[k];
                     if (old | bits) != 0 {
                         wall_counts[0] += u64::from((bits & !old).count_ones());
                         wall_counts[1] += u64::from((old & !bits).count_ones());
@@ -734,7 +746,6 @@ impl<L: ContactLaw> Simulation<L> {
                         }
                     }
                     force[k] = f;
-                    torque[k] = tq;
                 }
                 // Kicks and drift of the chunk while it is in cache: a loop
                 // over flat arrays that vectorizes (same bits at any width).
@@ -807,11 +818,13 @@ impl KickBlock<'_> {
     /// kick and x += dt v, returning whether a grain is farther than
     /// sqrt(limit) from its reference position. The same operations per
     /// component as the per-grain vector code, so the same bits.
-    fn run(self, simd: bool) -> bool {
+    fn run(self, simd: SimdLevel) -> bool {
         #[cfg(target_arch = "x86_64")]
-        if simd {
-            // SAFETY: `simd` is only set when the CPU has AVX-512F.
-            return unsafe { self.run_avx512() };
+        match simd {
+            // SAFETY: the levels are only chosen when the CPU has them.
+            SimdLevel::Avx512 => return unsafe { self.run_avx512() },
+            SimdLevel::Avx2 => return unsafe { self.run_avx2() },
+            SimdLevel::None => {}
         }
         let _ = simd;
         self.run_portable()
@@ -820,6 +833,13 @@ impl KickBlock<'_> {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx512f")]
     unsafe fn run_avx512(self) -> bool {
+        self.run_portable()
+    }
+
+    /// (AVX2 without FMA: no multiply-add is fused, the same bits.)
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn run_avx2(self) -> bool {
         self.run_portable()
     }
 
@@ -875,16 +895,25 @@ fn kick(v: &mut [f64], w: &mut [f64], f: &[f64], tq: &[f64], im: &[f64], ii: &[f
     }
 }
 
-/// Whether the CPU runs the AVX-512 code paths.
-fn simd_available() -> bool {
+/// The widest vector instructions of the CPU that the kick loops use.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum SimdLevel {
+    None,
+    Avx2,
+    Avx512,
+}
+
+fn simd_level() -> SimdLevel {
     #[cfg(target_arch = "x86_64")]
     {
-        is_x86_feature_detected!("avx512f")
+        if is_x86_feature_detected!("avx512f") {
+            return SimdLevel::Avx512;
+        }
+        if is_x86_feature_detected!("avx2") {
+            return SimdLevel::Avx2;
+        }
     }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
-    }
+    SimdLevel::None
 }
 
 const _: () =
