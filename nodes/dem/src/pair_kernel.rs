@@ -457,7 +457,7 @@ mod avx2 {
     /// root and the division) runs over the whole batch before the second
     /// (velocities, springs, forces), so that the long latency of the
     /// divider is overlapped between independent groups.
-    const BATCH: usize = 16;
+    const BATCH: usize = 32;
 
     /// The grain indices of the 4 pairs from `p`, clamped to `last`.
     #[inline(always)]
