@@ -97,3 +97,164 @@ fn bad_boundary_is_rejected_by_name() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("`k_mem`"));
 }
+
+/// A 3D packing end to end: `prepare --dim 3` writes a file with dim 3 and
+/// three components per grain; `bench` and `trajectory` take the dimension
+/// from the file (sphere contacts: F_t a 3-vector normal to n, within
+/// Coulomb); `run --packing` loads the z walls and writes sigma_z, L_z.
+#[test]
+fn three_d_prepare_bench_trajectory_run() {
+    let dir = std::env::temp_dir().join(format!("dem-cli-3d-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let packing = dir.join("packing3d.json");
+    let ok = |out: std::process::Output| {
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        out.stdout
+    };
+    let summary: serde_json::Value = serde_json::from_slice(&ok(dem()
+        .args([
+            "prepare",
+            "--dim",
+            "3",
+            "--n",
+            "40",
+            "--seed",
+            "2",
+            "--t-start",
+            "-1",
+        ])
+        .arg("--out")
+        .arg(&packing)
+        .output()
+        .unwrap()))
+    .unwrap();
+    assert_eq!(summary["dim"], 3);
+    assert_eq!(summary["applied_force"].as_array().unwrap().len(), 6);
+    let file: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&packing).unwrap()).unwrap();
+    assert_eq!(file["dim"], 3);
+    assert_eq!(file["grains"]["position"].as_array().unwrap().len(), 3 * 40);
+    assert_eq!(
+        file["grains"]["angular_velocity"].as_array().unwrap().len(),
+        3 * 40
+    );
+
+    let bench: serde_json::Value = serde_json::from_slice(&ok(dem()
+        .args(["bench", "--steps", "50", "--threads", "2"])
+        .arg("--packing")
+        .arg(&packing)
+        .output()
+        .unwrap()))
+    .unwrap();
+    assert_eq!(bench["dim"], 3);
+    assert_eq!(bench["n"], 40);
+    assert!(bench["contacts_start"].as_u64().unwrap() > 20, "{bench}");
+    assert!(bench["kinetic_energy_end"].as_f64().unwrap().is_finite());
+
+    let traj = dir.join("traj.json");
+    ok(dem()
+        .args([
+            "trajectory",
+            "--steps",
+            "20",
+            "--every",
+            "10",
+            "--fixed-walls",
+        ])
+        .arg("--packing")
+        .arg(&packing)
+        .arg("--out")
+        .arg(&traj)
+        .output()
+        .unwrap());
+    let traj: serde_json::Value = serde_json::from_slice(&std::fs::read(&traj).unwrap()).unwrap();
+    let records = traj["records"].as_array().unwrap();
+    assert_eq!(records.len(), 3);
+    let last = &records[2];
+    assert_eq!(last["position"].as_array().unwrap().len(), 3 * 40);
+    let f64s = |v: &serde_json::Value| -> Vec<f64> {
+        v.as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect()
+    };
+    let x = f64s(&last["position"]);
+    let c = &last["contacts"];
+    let (fnorm, ftan) = (f64s(&c["normal_force"]), f64s(&c["tangential_force"]));
+    assert!(!fnorm.is_empty());
+    assert_eq!(ftan.len(), 3 * fnorm.len());
+    for (k, (i, j)) in c["i"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(c["j"].as_array().unwrap())
+        .enumerate()
+    {
+        let (i, j) = (i.as_u64().unwrap() as usize, j.as_u64().unwrap() as usize);
+        let d: Vec<f64> = (0..3).map(|a| x[3 * i + a] - x[3 * j + a]).collect();
+        let t = &ftan[3 * k..3 * k + 3];
+        let along = (0..3).map(|a| d[a] * t[a]).sum::<f64>();
+        let norm_d = d.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let norm_t = t.iter().map(|v| v * v).sum::<f64>().sqrt();
+        assert!(
+            along.abs() <= 1e-9 * norm_d * (norm_t + 1e-300),
+            "F_t not tangential"
+        );
+        assert!(
+            norm_t <= 0.25 * fnorm[k] * (1.0 + 1e-9) + 1e-15,
+            "beyond Coulomb"
+        );
+    }
+
+    let run = dir.join("run");
+    let summary: serde_json::Value = serde_json::from_slice(&ok(dem()
+        .args(["run", "--t-max", "0.3", "--alpha", "1"])
+        .arg("--packing")
+        .arg(&packing)
+        .arg("--out")
+        .arg(&run)
+        .output()
+        .unwrap()))
+    .unwrap();
+    assert_eq!(summary["dim"], 3);
+    let csv = std::fs::read_to_string(run.join("timeseries.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    assert_eq!(&header[header.len() - 2..], ["sigma_z", "L_z"]);
+    let last: Vec<f64> = csv
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .map(|x| x.parse().unwrap())
+        .collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    // The load goes on z: f = f0 + alpha t after a ramp of 0.025 f0 / alpha.
+    let f = last[col("f_over_f0")] * 0.8;
+    let t = last[col("time")];
+    assert!((f - (0.8 + t - 0.01)).abs() < 1e-3, "f {f} at t {t}");
+    assert!(last[col("L_z")] > 0.0 && last[col("sigma_z")] > 0.0);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// A packing of another dimension than 2 or 3 is refused with its path.
+#[test]
+fn bad_packing_dimension_is_rejected() {
+    let dir = std::env::temp_dir().join(format!("dem-cli-dim-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("p.json");
+    std::fs::write(&path, r#"{"dim": 4}"#).unwrap();
+    let out = dem()
+        .args(["bench", "--steps", "1"])
+        .arg("--packing")
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("dim 4"));
+    std::fs::remove_dir_all(&dir).ok();
+}
