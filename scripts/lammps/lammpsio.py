@@ -4,11 +4,14 @@ running LAMMPS, parsing its logs and dumps.
 Python 3.11 standard library + numpy only.
 
 The packing format is the one written by `dem prepare` (see scripts/crosscheck.py
-for the field list): a JSON object with "params", "walls" and "grains", arrays
-flattened row-major ([x0, y0, x1, y1, ...]).
+for the field list): a JSON object with "dim", "params", "walls" and "grains",
+arrays flattened row-major ([x0, y0, x1, y1, ...]; 3D [x0, y0, z0, ...], and
+three angular velocity components per grain).
 
 Conventions shared with the engine (model.md sections 1-2):
   * disks of density rho: mass m = rho*pi*r^2, inertia I = m r^2 / 2;
+    spheres (dim 3): m = rho 4/3 pi r^3, I = 2/5 m r^2;
+  * walls in the order x_lo, x_hi, y_lo, y_hi (, z_lo, z_hi);
   * contact normal n = (x_i - x_j)/|x_i - x_j| (from j to i), tangent
     t = (-n_y, n_x); the tangential force is the signed component along t of
     the force on i;
@@ -18,6 +21,7 @@ LAMMPS atom ids are 1-based: id = index + 1.
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import os
@@ -38,12 +42,12 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 @dataclass
 class Packing:
     params: dict
-    walls: np.ndarray        # [x_lo, x_hi, y_lo, y_hi]
-    wall_vel: np.ndarray     # [4]
+    walls: np.ndarray        # [x_lo, x_hi, y_lo, y_hi (, z_lo, z_hi)]
+    wall_vel: np.ndarray     # [2 dim]
     radius: np.ndarray       # (N,)
-    x: np.ndarray            # (N, 2)
-    v: np.ndarray            # (N, 2)
-    w: np.ndarray            # (N,)
+    x: np.ndarray            # (N, dim)
+    v: np.ndarray            # (N, dim)
+    w: np.ndarray            # (N,) in 2D, (N, 3) in 3D
     time: float = 0.0
     raw: dict | None = None  # the parsed JSON, to write back unchanged fields
 
@@ -52,37 +56,49 @@ class Packing:
         return len(self.radius)
 
     @property
+    def dim(self) -> int:
+        return self.x.shape[1]
+
+    @property
     def mass(self) -> np.ndarray:
-        return self.params.get("density", 1.0) * math.pi * self.radius ** 2
+        return self.params.get("density", 1.0) * grain_volume(self.radius, self.dim)
 
     @property
     def inertia(self) -> np.ndarray:
-        return 0.5 * self.mass * self.radius ** 2
+        return (0.5 if self.dim == 2 else 0.4) * self.mass * self.radius ** 2
+
+
+def grain_volume(radius: np.ndarray, dim: int) -> np.ndarray:
+    """Area of a disk (dim 2) or volume of a sphere (dim 3) of these radii."""
+    return math.pi * radius ** 2 if dim == 2 else 4.0 / 3.0 * math.pi * radius ** 3
 
 
 def load_packing(path: str) -> Packing:
     with open(path) as f:
         d = json.load(f)
-    if d.get("dim", 2) != 2:
-        raise SystemExit(f"{path}: only 2D packings are supported (dim={d.get('dim')})")
+    dim = d.get("dim", 2)
+    if dim not in (2, 3):
+        raise SystemExit(f"{path}: dim must be 2 or 3 (dim={dim})")
+    rot = 1 if dim == 2 else 3
     g = d["grains"]
     n = len(g["radius"])
+    w = np.asarray(g.get("angular_velocity", [0.0] * rot * n), float)
     return Packing(
         params=dict(d["params"]),
         walls=np.asarray(d["walls"]["position"], float),
-        wall_vel=np.asarray(d["walls"].get("velocity", [0, 0, 0, 0]), float),
+        wall_vel=np.asarray(d["walls"].get("velocity", [0.0] * 2 * dim), float),
         radius=np.asarray(g["radius"], float),
-        x=np.asarray(g["position"], float).reshape(n, 2),
-        v=np.asarray(g.get("velocity", [0.0] * 2 * n), float).reshape(n, 2),
-        w=np.asarray(g.get("angular_velocity", [0.0] * n), float),
+        x=np.asarray(g["position"], float).reshape(n, dim),
+        v=np.asarray(g.get("velocity", [0.0] * dim * n), float).reshape(n, dim),
+        w=w if dim == 2 else w.reshape(n, 3),
         time=float(d.get("time", 0.0)),
         raw=d,
     )
 
 
 def save_packing(p: Packing, path: str) -> None:
-    d = dict(p.raw) if p.raw else {"dim": 2}
-    d["dim"] = 2
+    d = dict(p.raw) if p.raw else {}
+    d["dim"] = p.dim
     d["time"] = p.time
     d["params"] = p.params
     d["walls"] = {"position": p.walls.tolist(), "velocity": p.wall_vel.tolist()}
@@ -90,7 +106,7 @@ def save_packing(p: Packing, path: str) -> None:
         "radius": p.radius.tolist(),
         "position": p.x.ravel().tolist(),
         "velocity": p.v.ravel().tolist(),
-        "angular_velocity": p.w.tolist(),
+        "angular_velocity": p.w.ravel().tolist(),
     }
     with open(path, "w") as f:
         json.dump(d, f)
@@ -153,27 +169,26 @@ def mean_effective_mass(p: Packing) -> float:
 
 def contacts_from_geometry(x: np.ndarray, radius: np.ndarray, skin: float = 0.0):
     """All pairs i<j with |x_i - x_j| < r_i + r_j + skin, via a cell grid
-    (O(N)); returns (i, j, dist)."""
-    n = len(radius)
+    (O(N)), in 2D or 3D (x of shape (N, dim)); returns (i, j, dist)."""
+    n, dim = x.shape
     cell = 2 * radius.max() + skin
-    c = np.floor((x - x.min(0)) / cell).astype(np.int64)
-    ncx = c[:, 0].max() + 3
-    key = (c[:, 0] + 1) + ncx * (c[:, 1] + 1)
+    c = np.floor((x - x.min(0)) / cell).astype(np.int64) + 1
+    stride = np.cumprod(np.concatenate([[1], c.max(0)[:-1] + 3]))
+    key = c @ stride
     order = np.argsort(key, kind="stable")
     skey = key[order]
     I, J = [], []
-    for dx in (-1, 0, 1):
-        for dy in (-1, 0, 1):
-            nk = key + dx + ncx * dy
-            lo = np.searchsorted(skey, nk, "left")
-            hi = np.searchsorted(skey, nk, "right")
-            cnt = hi - lo
-            ii = np.repeat(np.arange(n), cnt)
-            starts = np.repeat(lo, cnt)
-            offs = np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt)
-            jj = order[starts + offs]
-            keep = ii < jj
-            I.append(ii[keep]); J.append(jj[keep])
+    for off in itertools.product((-1, 0, 1), repeat=dim):
+        nk = key + np.dot(off, stride)
+        lo = np.searchsorted(skey, nk, "left")
+        hi = np.searchsorted(skey, nk, "right")
+        cnt = hi - lo
+        ii = np.repeat(np.arange(n), cnt)
+        starts = np.repeat(lo, cnt)
+        offs = np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+        jj = order[starts + offs]
+        keep = ii < jj
+        I.append(ii[keep]); J.append(jj[keep])
     i = np.concatenate(I); j = np.concatenate(J)
     d = np.linalg.norm(x[i] - x[j], axis=1)
     keep = d < radius[i] + radius[j] + skin
@@ -187,34 +202,43 @@ def contacts_from_geometry(x: np.ndarray, radius: np.ndarray, skin: float = 0.0)
 # ---------------------------------------------------------------------------
 
 def write_data_file(p: Packing, path: str, margin: float | None = None) -> None:
-    """LAMMPS data file, atom_style sphere, 2D (z = 0, box -0.5..0.5 in z).
+    """LAMMPS data file, atom_style sphere: 2D disks (z = 0, box -0.5..0.5 in
+    z) or 3D spheres.
 
-    The box is non-periodic in x, y ('f f p') and encloses the walls with a
-    margin of one r_max: the grains are kept in by fix wall/gran, the box
-    only has to contain them. Densities written here are placeholders: the
-    input scripts call `set ... density/disc rho` so that LAMMPS uses the disk
-    mass rho*pi*r^2 (read_data would use the sphere mass 4/3 pi r^3 rho).
-    Angular velocities are given about z; %.17g keeps doubles exact.
+    The box is non-periodic ('f f p' in 2D, 'f f f' in 3D) and encloses the
+    walls with a margin of one r_max: the grains are kept in by fix wall/gran,
+    the box only has to contain them. In 2D the densities written here are
+    placeholders: the input scripts call `set ... density/disc rho` so that
+    LAMMPS uses the disk mass rho*pi*r^2 (read_data gives the sphere mass
+    4/3 pi r^3 rho, which is right in 3D). Angular velocities are about z in
+    2D, vectors in 3D; %.17g keeps doubles exact.
     """
     if margin is None:
         margin = p.radius.max()
-    xlo, xhi, ylo, yhi = p.walls
-    lo = min(xlo, p.x[:, 0].min() - p.radius.max()) - margin
-    hi = max(xhi, p.x[:, 0].max() + p.radius.max()) + margin
-    blo = min(ylo, p.x[:, 1].min() - p.radius.max()) - margin
-    bhi = max(yhi, p.x[:, 1].max() + p.radius.max()) + margin
+    dim = p.dim
+    rmax = p.radius.max()
+    names = "xyz"
     rho = p.params.get("density", 1.0)
     with open(path, "w") as f:
-        f.write("LAMMPS data file from scripts/lammps/lammpsio.py (2D disks)\n\n")
+        f.write(f"LAMMPS data file from scripts/lammps/lammpsio.py ({'2D disks' if dim == 2 else '3D spheres'})\n\n")
         f.write(f"{p.n} atoms\n1 atom types\n\n")
-        f.write(f"{lo:.17g} {hi:.17g} xlo xhi\n{blo:.17g} {bhi:.17g} ylo yhi\n")
-        f.write("-0.5 0.5 zlo zhi\n\nAtoms # sphere\n\n")
+        for a in range(dim):
+            lo = min(p.walls[2 * a], p.x[:, a].min() - rmax) - margin
+            hi = max(p.walls[2 * a + 1], p.x[:, a].max() + rmax) + margin
+            f.write(f"{lo:.17g} {hi:.17g} {names[a]}lo {names[a]}hi\n")
+        if dim == 2:
+            f.write("-0.5 0.5 zlo zhi\n")
+        f.write("\nAtoms # sphere\n\n")
+        z = p.x[:, 2] if dim == 3 else np.zeros(p.n)
         for k in range(p.n):
             f.write(f"{k + 1} 1 {2 * p.radius[k]:.17g} {rho:.17g} "
-                    f"{p.x[k, 0]:.17g} {p.x[k, 1]:.17g} 0\n")
+                    f"{p.x[k, 0]:.17g} {p.x[k, 1]:.17g} {z[k]:.17g}\n")
         f.write("\nVelocities\n\n")
+        vz = p.v[:, 2] if dim == 3 else np.zeros(p.n)
+        w = p.w if dim == 3 else np.stack([np.zeros(p.n), np.zeros(p.n), p.w], 1)
         for k in range(p.n):
-            f.write(f"{k + 1} {p.v[k, 0]:.17g} {p.v[k, 1]:.17g} 0 0 0 {p.w[k]:.17g}\n")
+            f.write(f"{k + 1} {p.v[k, 0]:.17g} {p.v[k, 1]:.17g} {vz[k]:.17g} "
+                    f"{w[k, 0]:.17g} {w[k, 1]:.17g} {w[k, 2]:.17g}\n")
 
 
 def lammps_binary() -> str:
@@ -282,6 +306,27 @@ def parse_loop_times(logpath: str) -> list[tuple[float, int, int, int]]:
         return [(float(a), int(b), int(c), int(d)) for a, b, c, d in LOOP_RE.findall(f.read())]
 
 
+def parse_thermo(logpath: str) -> list[dict[str, float]]:
+    """The thermo rows of the last run of a log, as {column: value}: the
+    block between the header line that starts with "Step" and "Loop time"."""
+    with open(logpath) as f:
+        lines = f.read().splitlines()
+    rows: list[dict[str, float]] = []
+    names = None
+    for ln in lines:
+        words = ln.split()
+        if words and words[0] == "Step":
+            names, rows = words, []
+        elif ln.startswith("Loop time"):
+            names = None
+        elif names and len(words) == len(names):
+            try:
+                rows.append(dict(zip(names, map(float, words))))
+            except ValueError:
+                pass
+    return rows
+
+
 # ---------------------------------------------------------------------------
 # Dumps
 # ---------------------------------------------------------------------------
@@ -323,6 +368,8 @@ def lammps_crosscheck_run(p: Packing, steps: int, every: int, workdir: str,
     [{"step", "position" (N,2), "velocity" (N,2), "angular_velocity" (N,),
       "contacts": {"i", "j", "normal_force", "tangential_force"}}, ...]
     with 0-based indices, i < j, touching pairs only."""
+    if p.dim != 2:
+        raise SystemExit("the cross-check (in.crosscheck.lmp, refdem.py) is 2D only")
     os.makedirs(workdir, exist_ok=True)
     write_data_file(p, os.path.join(workdir, "packing.data"))
     pr = p.params
