@@ -62,8 +62,8 @@ pub(crate) enum Command {
     /// Let a packing relax in its rigid box for T time units (friction off,
     /// drag as in the preparation: on all grains for T/2, then on grains
     /// without contacts), write it at t = 0 with the file's friction. For
-    /// tiled benchmark packings, whose seams (where walls were) are not in
-    /// balance.
+    /// tiled benchmark packings (scripts/bench.sh, 3D), whose seams (where
+    /// walls were) are not in balance.
     Settle {
         #[arg(long)]
         packing: PathBuf,

@@ -100,7 +100,7 @@ fn bad_boundary_is_rejected_by_name() {
 
 /// A 3D packing end to end: `prepare --dim 3` writes a file with dim 3 and
 /// three components per grain; `bench` and `trajectory` take the dimension
-/// from the file (sphere contacts: F_t a 3-vector normal to n, within
+/// from the file (`settle` too; sphere contacts: F_t a 3-vector normal to n, within
 /// Coulomb); `run --packing` loads the z walls and writes sigma_z, L_z.
 #[test]
 fn three_d_prepare_bench_trajectory_run() {
@@ -154,6 +154,26 @@ fn three_d_prepare_bench_trajectory_run() {
     assert_eq!(bench["n"], 40);
     assert!(bench["contacts_start"].as_u64().unwrap() > 20, "{bench}");
     assert!(bench["kinetic_energy_end"].as_f64().unwrap().is_finite());
+
+    // settle: the packing relaxed in its box, written at t = 0, dim 3.
+    let settled = dir.join("settled.json");
+    let summary: serde_json::Value = serde_json::from_slice(&ok(dem()
+        .args(["settle", "--time", "0.01"])
+        .arg("--packing")
+        .arg(&packing)
+        .arg("--out")
+        .arg(&settled)
+        .output()
+        .unwrap()))
+    .unwrap();
+    assert_eq!(summary["dim"], 3);
+    assert!(summary["steps"].as_u64().unwrap() > 0);
+    assert!(summary["contacts"].as_u64().unwrap() > 20, "{summary}");
+    let file: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&settled).unwrap()).unwrap();
+    assert_eq!(file["dim"], 3);
+    assert_eq!(file["time"], 0.0);
+    assert_eq!(file["params"]["mu"], 0.25);
 
     let traj = dir.join("traj.json");
     ok(dem()
