@@ -1,12 +1,15 @@
 #!/usr/bin/env bash
 # Benchmark: the engine (granular-dem, `dem bench`) against LAMMPS
-# (pair_style gran/hooke/history), ns per particle-step, on the SAME packings.
+# (pair_style gran/hooke/history), ns per particle-step, on the SAME packings,
+# 2D disks and 3D spheres.
 #
 # Usage (from anywhere in the repository):
 #   scripts/bench.sh [--seconds S] [--repeat R] [--lammps-65536] [--no-65536]
 #                    [--sizes "1024 4096"] [--prepare-max N] [--t-start T]
+#                    [--dim3-sizes "1100 4352"] [--prepare-max-3d N]
+#                    [--t-start-3d T] [--no-3d] [--no-2d]
 #
-# For N = 1024, 4096, 16384 (and 65536 for the engine; --lammps-65536 runs
+# 2D: for N = 1024, 4096, 16384 (and 65536 for the engine; --lammps-65536 runs
 # LAMMPS there too):
 #   1. the packing, cached in out/bench/ (gitignored): `dem prepare --n N
 #      --seed 1` (the full protocol, t from -50) for N <= PREPARE_MAX
@@ -21,6 +24,23 @@
 #      when LAMMPS is an MPI build and mpirun exists, 2 MPI ranks; LAMMPS's own
 #      "Loop time of X on P procs for K steps" gives the time
 #      (scripts/lammps/bench_lammps.py, scripts/lammps/in.bench.lmp).
+# 3D (--no-3d skips it): N = 1100 and 4352 spheres (--dim3-sizes), the same
+# three steps with `dem prepare --dim 3`, cached as out/bench/packing3d_nN.json:
+#   N <= PREPARE_MAX_3D (default 1100) is prepared directly with a SHORT
+#   protocol, t from T_START_3D = -5 (global drag -5..-4, then drag on the
+#   grains without contacts until 0): ~1.7e6 steps, minutes at N = 1100,
+#   where the full protocol (t from -50) takes ~2 h. A benchmark only needs a
+#   dense packing loaded by the walls: after 5 time units the walls have
+#   compressed the gas into a jammed packing (packing fraction and
+#   coordination printed in the .prepare.log next to the file), not the
+#   relaxed state of a full preparation. Larger N are k x k x k tiles of a
+#   prepared N0 = N / k^3 (4352 = 8 x 544; tile_packing.py: lengths / k,
+#   f0 x k so the walls balance the grains' push, dt and gamma recomputed,
+#   every other copy mirrored so that the seams hold), then `dem settle
+#   --time 0.005` (~3600 steps at 4352: the seams' contacts, which replace
+#   the walls, relax elastically; log in packing3d_nN.json.settle.log).
+#   Same LAMMPS input with `dimension 3`, spheres, six fixed frictionless
+#   walls (x, y and z planes).
 # Same N, kn, kt, mu, dt, number of steps, neighbour skin (0.3 r_max, the
 # engine's default skin_factor) in both codes. LAMMPS's damping is
 # mass-scaled (F = m_eff gamma v): we pass gamma_engine / <m_eff>, the mean
@@ -33,7 +53,12 @@
 # then longer; K is capped so that no run exceeds ~12 s. Each measurement is
 # the best of R runs (default 2): the machine is shared, other jobs only ever
 # make a run slower. The load average is printed: figures taken under load
-# are not comparable. Prints figures only, no pass/fail.
+# are not comparable. Prints figures only, no pass/fail. Both codes report
+# the touching grain pairs at the first and last timed step and the grains'
+# kinetic energy at the end (table after the timings): the same count at
+# the start says they read the same packing; the end values that neither
+# blew up (LAMMPS's walls are fixed, the engine's pushed: they need not agree
+# exactly). A warning is printed if the start counts differ.
 set -euo pipefail
 ROOT="$(cd "$(dirname "$0")/.." && pwd)"
 cd "$ROOT"
@@ -44,6 +69,10 @@ SIZES="1024 4096 16384 65536"
 LAMMPS_65536=0
 PREPARE_MAX=256
 T_START=-50
+SIZES_3D="1100 4352"
+PREPARE_MAX_3D=1100
+T_START_3D=-5
+SETTLE_3D=0.005
 while [ $# -gt 0 ]; do
     case "$1" in
         --seconds) SECONDS_TARGET="$2"; shift 2 ;;
@@ -53,7 +82,12 @@ while [ $# -gt 0 ]; do
         --sizes) SIZES="$2"; shift 2 ;;
         --prepare-max) PREPARE_MAX="$2"; shift 2 ;;
         --t-start) T_START="$2"; shift 2 ;;
-        -h|--help) sed -n 2,40p "$0"; exit 0 ;;
+        --dim3-sizes) SIZES_3D="$2"; shift 2 ;;
+        --prepare-max-3d) PREPARE_MAX_3D="$2"; shift 2 ;;
+        --t-start-3d) T_START_3D="$2"; shift 2 ;;
+        --no-3d) SIZES_3D=""; shift ;;
+        --no-2d) SIZES=""; shift ;;
+        -h|--help) sed -n 2,61p "$0"; exit 0 ;;
         *) echo "unknown option $1" >&2; exit 2 ;;
     esac
 done
@@ -99,36 +133,63 @@ EOF
 
 json_get() { python3 -c "import json,sys; print(json.loads(sys.argv[1])[sys.argv[2]])" "$1" "$2"; }
 
-for N in $SIZES; do
-    PACK="$OUT/packing_n$N.json"
-    if [ ! -f "$PACK" ]; then
-        if [ "$N" -le "$PREPARE_MAX" ]; then
-            echo "preparing N=$N (dem prepare --t-start $T_START, cached in $PACK) ..."
-            "$DEM" prepare --n "$N" --seed 1 --t-start "$T_START" --out "$PACK.tmp" > "$PACK.prepare.log"
-            mv "$PACK.tmp" "$PACK"
-        else
-            # tile the largest prepared size N0 <= PREPARE_MAX with N = N0 k^2
-            SRC=""; KT=""
-            for k in 2 4 8 16 32 64; do
-                N0=$(( N / (k * k) ))
-                if [ $(( N0 * k * k )) -eq "$N" ] && [ "$N0" -le "$PREPARE_MAX" ] && [ "$N0" -ge 64 ]; then
-                    SRC="$OUT/packing_n$N0.json"; KT=$k; break
-                fi
-            done
-            [ -n "$SRC" ] || { echo "cannot tile N=$N from a size <= $PREPARE_MAX" >&2; exit 1; }
-            if [ ! -f "$SRC" ]; then
-                echo "preparing N=$N0 (dem prepare --t-start $T_START) to tile ..."
-                "$DEM" prepare --n "$N0" --seed 1 --t-start "$T_START" --out "$SRC.tmp" > "$SRC.prepare.log"
-                mv "$SRC.tmp" "$SRC"
+# ensure_packing DIM N: the cached packing of N grains in DIM dimensions
+# (prepared, or tiled from a prepared smaller one); prints its path.
+ensure_packing() {
+    local dim="$1" n="$2" prefix pmax tstart
+    if [ "$dim" = 3 ]; then
+        prefix="$OUT/packing3d_n"; pmax="$PREPARE_MAX_3D"; tstart="$T_START_3D"
+    else
+        prefix="$OUT/packing_n"; pmax="$PREPARE_MAX"; tstart="$T_START"
+    fi
+    local pack="$prefix$n.json"
+    if [ -f "$pack" ]; then echo "$pack"; return; fi
+    if [ "$n" -le "$pmax" ]; then
+        echo "preparing ${dim}D N=$n (dem prepare --dim $dim --t-start $tstart, cached in $pack) ..." >&2
+        "$DEM" prepare --dim "$dim" --n "$n" --seed 1 --t-start "$tstart" --out "$pack.tmp" > "$pack.prepare.log"
+        mv "$pack.tmp" "$pack"
+    else
+        # tile the largest prepared size N0 <= pmax with N = N0 k^dim
+        local src="" kt="" k n0
+        for k in 2 3 4 8 16 32 64; do
+            n0=$(( n / k ** dim ))
+            if [ $(( n0 * k ** dim )) -eq "$n" ] && [ "$n0" -le "$pmax" ] && [ "$n0" -ge 64 ]; then
+                src="$prefix$n0.json"; kt=$k; break
             fi
-            python3 scripts/lammps/tile_packing.py "$SRC" "$KT" "$PACK"
+        done
+        [ -n "$src" ] || { echo "cannot tile ${dim}D N=$n from a size <= $pmax" >&2; exit 1; }
+        if [ ! -f "$src" ]; then
+            echo "preparing ${dim}D N=$n0 (dem prepare --dim $dim --t-start $tstart) to tile ..." >&2
+            "$DEM" prepare --dim "$dim" --n "$n0" --seed 1 --t-start "$tstart" --out "$src.tmp" > "$src.prepare.log"
+            mv "$src.tmp" "$src"
+        fi
+        if [ "$dim" = 3 ]; then
+            # mirrored tiles (tile_packing.py's 3D default), then let the
+            # seams relax elastically (their contacts carry twice the wall
+            # force they replace) for SETTLE_3D time units
+            python3 scripts/lammps/tile_packing.py "$src" "$kt" "$pack.tiled" >&2
+            "$DEM" settle --packing "$pack.tiled" --time "$SETTLE_3D" --out "$pack.tmp" > "$pack.settle.log"
+            rm "$pack.tiled"
+            mv "$pack.tmp" "$pack"
+        else
+            python3 scripts/lammps/tile_packing.py "$src" "$kt" "$pack" >&2
         fi
     fi
-    RUN_LAMMPS=1
+    echo "$pack"
+}
+
+# bench_size DIM N: calibrate, then time both codes on the packing of N
+# grains in DIM dimensions; appends the runs to $RESULTS.
+bench_size() {
+    local dim="$1" N="$2"
+    local PACK
+    PACK="$(ensure_packing "$dim" "$N")"
+    local RUN_LAMMPS=1
     if [ "$N" -ge 65536 ] && [ "$LAMMPS_65536" = 0 ]; then RUN_LAMMPS=0; fi
 
     # --- calibration: ~2e6 particle-steps (a fraction of a second) per code
-    K0=$(( 2000000 / N )); [ "$K0" -lt 20 ] && K0=20
+    local K0=$(( 2000000 / N )); [ "$K0" -lt 20 ] && K0=20
+    local E1 E2 L1 T K
     E1=$(json_get "$("$DEM" bench --packing "$PACK" --steps "$K0" --threads 1 | tail -1)" seconds)
     E2=$(json_get "$("$DEM" bench --packing "$PACK" --steps "$K0" --threads 2 | tail -1)" seconds)
     T="$E1 $E2"
@@ -145,21 +206,25 @@ k = min(k, k0 * 12.0 / max(t))        # no run longer than ~12 s
 print(max(k0, int(k)))
 EOF
 )
-    echo "N=$N: $K steps"
+    echo "${dim}D N=$N: $K steps"
+    local TH P line PROCS
     for TH in 1 2; do
         line="$(best_of "$REPEAT" "$DEM" bench --packing "$PACK" --steps "$K" --threads "$TH")"
-        echo "{\"code\":\"engine\",\"par\":$TH,\"run\":$line}" >> "$RESULTS"
+        echo "{\"code\":\"engine\",\"dim\":$dim,\"par\":$TH,\"run\":$line}" >> "$RESULTS"
         echo "  engine $TH thread(s): $line"
     done
     if [ "$RUN_LAMMPS" = 1 ]; then
         PROCS="1"; [ "$MPI_OK" = 1 ] && PROCS="1 2"
         for P in $PROCS; do
             line="$(best_of "$REPEAT" python3 scripts/lammps/bench_lammps.py --packing "$PACK" --steps "$K" --procs "$P")"
-            echo "{\"code\":\"lammps\",\"par\":$P,\"run\":$line}" >> "$RESULTS"
+            echo "{\"code\":\"lammps\",\"dim\":$dim,\"par\":$P,\"run\":$line}" >> "$RESULTS"
             echo "  LAMMPS $P rank(s):   $line"
         done
     fi
-done
+}
+
+for N in $SIZES; do bench_size 2 "$N"; done
+for N in $SIZES_3D; do bench_size 3 "$N"; done
 
 echo "load average at end: $(cut -d' ' -f1-3 /proc/loadavg)"
 if python3 -c "import os,sys; sys.exit(0 if os.getloadavg()[0] > 0.5 * os.cpu_count() else 1)"; then
@@ -171,23 +236,40 @@ import json, sys
 rows = [json.loads(l) for l in open(sys.argv[1]) if l.strip()]
 by = {}
 for r in rows:
-    by.setdefault(r["run"]["n"], {})[(r["code"], r["par"])] = r["run"]
+    by.setdefault((r.get("dim", 2), r["run"]["n"]), {})[(r["code"], r["par"])] = r["run"]
 def f(x, fmt="{:.1f}"):
     return fmt.format(x) if x is not None else "-"
 print()
 print("ns per particle-step (lower is better); engine = granular-dem `dem bench`, "
       "LAMMPS = gran/hooke/history, serial / 2 MPI ranks")
-hdr = f"{'N':>7} {'steps':>7} {'eng 1T':>8} {'eng 2T':>8} {'speedup':>8} {'LMP 1P':>8} {'LMP 2P':>8} {'eng1/LMP1':>10} {'eng2/LMP2':>10}"
+hdr = f"{'dim':>3} {'N':>7} {'steps':>7} {'eng 1T':>8} {'eng 2T':>8} {'speedup':>8} {'LMP 1P':>8} {'LMP 2P':>8} {'eng1/LMP1':>10} {'eng2/LMP2':>10}"
 print(hdr); print("-" * len(hdr))
-for n in sorted(by):
-    d = by[n]
+for dim, n in sorted(by):
+    d = by[(dim, n)]
     g = lambda k: d[k]["ns_per_particle_step"] if k in d else None
     e1, e2, l1, l2 = g(("engine", 1)), g(("engine", 2)), g(("lammps", 1)), g(("lammps", 2))
     steps = d.get(("engine", 1), d.get(("lammps", 1), {})).get("steps", "-")
     sp = e1 / e2 if e1 and e2 else None
     r1 = e1 / l1 if e1 and l1 else None
     r2 = e2 / l2 if e2 and l2 else None
-    print(f"{n:>7} {steps:>7} {f(e1):>8} {f(e2):>8} {f(sp, '{:.2f}'):>8} {f(l1):>8} {f(l2):>8} "
+    print(f"{dim:>3} {n:>7} {steps:>7} {f(e1):>8} {f(e2):>8} {f(sp, '{:.2f}'):>8} {f(l1):>8} {f(l2):>8} "
           f"{f(r1, '{:.2f}'):>10} {f(r2, '{:.2f}'):>10}")
 print("(speedup = engine 1 thread / 2 threads; ratio < 1: the engine is faster than LAMMPS)")
+print()
+print("same packing, same dynamics? touching grain pairs at the first / last timed step, "
+      "grains' kinetic energy at the end (serial runs)")
+hdr = f"{'dim':>3} {'N':>7} {'eng M0':>8} {'LMP M0':>8} {'eng M1':>8} {'LMP M1':>8} {'eng Ekin1':>10} {'LMP Ekin1':>10}"
+print(hdr); print("-" * len(hdr))
+mismatch = []
+for dim, n in sorted(by):
+    e, l = by[(dim, n)].get(("engine", 1), {}), by[(dim, n)].get(("lammps", 1), {})
+    g = lambda r, k: r.get(k)
+    print(f"{dim:>3} {n:>7} {f(g(e, 'contacts_start'), '{}'):>8} {f(g(l, 'contacts_start'), '{}'):>8} "
+          f"{f(g(e, 'contacts_end'), '{}'):>8} {f(g(l, 'contacts_end'), '{}'):>8} "
+          f"{f(g(e, 'kinetic_energy_end'), '{:.2e}'):>10} {f(g(l, 'kinetic_energy_end'), '{:.2e}'):>10}")
+    if e and l and e.get("contacts_start") != l.get("contacts_start"):
+        mismatch.append(f"{dim}D N={n}")
+if mismatch:
+    print("WARNING: the codes count different contacts at the start (" + ", ".join(mismatch) +
+          "): they did not read the same packing")
 EOF
