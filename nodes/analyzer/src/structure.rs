@@ -79,11 +79,14 @@ impl Structure {
         }
     }
 
-    /// Whether a snapshot at `time` is due for a report.
+    /// Whether a snapshot at `time` is due for a report. Snapshots come
+    /// every whole number of steps, so their spacing falls short of the
+    /// period by up to dt/2: a report is due from 0.999 periods after the
+    /// last (an exact test skipped every other snapshot, N = 4096).
     pub fn due(&self, time: f64) -> bool {
         time >= 0.0
             && match (self.last_time, self.cfg.period) {
-                (Some(last), Some(p)) => time >= last + p - 1e-9,
+                (Some(last), Some(p)) => time >= last + p * (1.0 - 1e-3),
                 (Some(last), None) => time > last,
                 (None, _) => true,
             }
@@ -328,6 +331,10 @@ mod tests {
         assert!((m.mohr_coulomb_angle - expected).abs() < 1e-12);
         assert!(m.mean_abs_sliding_change.is_nan(), "no previous report");
         assert!(!s.due(0.5) && s.due(1.0), "structure.period");
+        assert!(
+            s.due(1.0 - 1e-6),
+            "a snapshot a step short of the period is due"
+        );
         let m = s.report(8, &net(1.0, true), None, 1.1);
         assert_eq!((m.triangles, m.triangles_non_sliding), (1, 0));
         assert!(m.mohr_coulomb_angle.is_nan(), "no Walls of the step");
