@@ -63,7 +63,8 @@ def test_structure_reports_over_dds(ros, tmp_path):
 
     times = sorted(m.time for m in reports.values())
     assert times[0] >= 0.0
-    assert all(b - a >= PERIOD - 1e-6 for a, b in zip(times, times[1:])), "structure.period"
+    # Due from 0.999 periods: snapshots come every whole number of steps.
+    assert all(b - a >= PERIOD * (1 - 1e-3) for a, b in zip(times, times[1:])), "structure.period"
     side = {m.box_side for m in reports.values()}
     assert len(side) == 1, "boxes assigned once"
     for m in reports.values():
