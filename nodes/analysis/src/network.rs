@@ -26,7 +26,7 @@
 //!   grain `b` exerts on the segment from `a` to `b` is `T n` (`n` the unit
 //!   vector from `a` to `b`), and its rate is `(T / l) (I - n n^T) (v_b - v_a)`.
 
-use crate::dimension::{Dimension, ThreeD, TwoD};
+use crate::dimension::{Dimension, ThreeD, TwoD, MAX_DIM};
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use std::fmt;
@@ -82,6 +82,40 @@ pub struct Membrane<D: Dimension> {
     pub grains: Vec<usize>,
     pub end: Anchor<D>,
     pub tension: f64,
+}
+
+impl<D: Dimension> Membrane<D> {
+    /// The points it runs through: its start, the centres of its grains
+    /// (indices into `grains`), its end.
+    pub fn points(&self, grains: &[Grain<D>]) -> Vec<D::Vector> {
+        std::iter::once(self.start.position)
+            .chain(self.grains.iter().map(|&g| grains[g].position))
+            .chain(std::iter::once(self.end.position))
+            .collect()
+    }
+
+    /// The force on each of its grains, `tension (n_{i+1} - n_i)` with
+    /// `n_i` the unit vector from point `i - 1` to point `i`, in the order
+    /// of `self.grains` (`D::DIM` components used).
+    pub fn grain_forces(&self, grains: &[Grain<D>]) -> Vec<[f64; MAX_DIM]> {
+        let points = self.points(grains);
+        let unit = |a: &D::Vector, b: &D::Vector| {
+            let (a, b) = (a.as_ref(), b.as_ref());
+            let mut v = [0.0; MAX_DIM];
+            for k in 0..D::DIM {
+                v[k] = b[k] - a[k];
+            }
+            let l = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+            v.map(|x| x / l)
+        };
+        points
+            .windows(3)
+            .map(|p| {
+                let (n_in, n_out) = (unit(&p[0], &p[1]), unit(&p[1], &p[2]));
+                std::array::from_fn(|k| self.tension * (n_out[k] - n_in[k]))
+            })
+            .collect()
+    }
 }
 
 /// The other side of a contact.
@@ -278,10 +312,7 @@ impl<D: Dimension> ContactNetwork<D> {
     /// The points a membrane runs through: its start, its grains' centres,
     /// its end.
     pub fn membrane_points(&self, membrane: &Membrane<D>) -> Vec<D::Vector> {
-        std::iter::once(membrane.start.position)
-            .chain(membrane.grains.iter().map(|&g| self.grains[g].position))
-            .chain(std::iter::once(membrane.end.position))
-            .collect()
+        membrane.points(&self.grains)
     }
 
     /// Kinetic energy of the grains (translation + rotation) and the walls.

@@ -324,21 +324,11 @@ pub fn network<D: MsgDim>(
             mu: if c.is_wall[q] { 0.0 } else { m.mu },
         });
     }
-    let membranes = membrane_chains::<D>(w, &grains, index)?;
+    let membranes = membrane_chains::<D>(w, &grains, &walls, index)?;
     for m in &membranes {
-        let p: Vec<&[f64]> = std::iter::once(m.start.position.as_ref())
-            .chain(m.grains.iter().map(|&g| grains[g].position.as_ref()))
-            .chain(std::iter::once(m.end.position.as_ref()))
-            .collect();
-        let unit = |a: &[f64], b: &[f64]| -> Vec<f64> {
-            let v: Vec<f64> = (0..d).map(|k| b[k] - a[k]).collect();
-            let l = v.iter().map(|x| x * x).sum::<f64>().sqrt();
-            v.iter().map(|x| x / l).collect()
-        };
-        for (q, &g) in m.grains.iter().enumerate() {
-            let (n_in, n_out) = (unit(p[q], p[q + 1]), unit(p[q + 1], p[q + 2]));
+        for (&g, f) in m.grains.iter().zip(m.grain_forces(&grains)) {
             for a in 0..d {
-                force[g][a] += m.tension * (n_out[a] - n_in[a]);
+                force[g][a] += f[a];
             }
         }
     }
@@ -369,6 +359,7 @@ pub fn network<D: MsgDim>(
 fn membrane_chains<D: MsgDim>(
     w: &Walls,
     grains: &[Grain<D>],
+    walls: &[Wall],
     index: [Option<usize>; 6],
 ) -> Result<Vec<Membrane<D>>, String> {
     if w.membrane_tension <= 0.0 {
@@ -378,13 +369,9 @@ fn membrane_chains<D: MsgDim>(
         (Some(lo), Some(hi)) if D::DIM == 2 => (lo, hi),
         _ => return Err("membranes without y walls, or not in 2D".into()),
     };
-    let (y_lo, y_hi) = match (w.position.get(2), w.position.get(3)) {
-        (Some(a), Some(b)) => (*a, *b),
-        _ => return Err("Walls has no y wall positions".into()),
-    };
-    let anchor = |wall, y: f64| Anchor {
+    let anchor = |wall: usize| Anchor {
         wall,
-        position: D::vector(&[w.membrane_anchor_x, y, 0.0]),
+        position: D::vector(&[w.membrane_anchor_x, walls[wall].position, 0.0]),
     };
     [&w.membrane_left, &w.membrane_right]
         .into_iter()
@@ -395,9 +382,9 @@ fn membrane_chains<D: MsgDim>(
                 return Err("Walls.membrane_*: grain index out of range".to_string());
             }
             Ok(Membrane {
-                start: anchor(lo, y_lo),
+                start: anchor(lo),
                 grains: members,
-                end: anchor(hi, y_hi),
+                end: anchor(hi),
                 tension: w.membrane_tension,
             })
         })
