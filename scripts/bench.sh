@@ -17,8 +17,10 @@
 #      hours at 16384); larger N are k x k tiles of the prepared one with
 #      lengths scaled by 1/k (scripts/lammps/tile_packing.py: same box, same
 #      stress, same overlaps relative to the radii, dt and gamma recomputed;
-#      only the seams differ). --prepare-max N and --t-start T change that
-#      (e.g. --prepare-max 1024 --t-start -5: a shorter protocol at 1024);
+#      only the seams differ; every other copy mirrored, then `dem settle
+#      --time 0.02`, as in 3D below: plain copies are not at rest).
+#      --prepare-max N and --t-start T change that (e.g. --prepare-max 1024
+#      --t-start -5: a shorter protocol at 1024);
 #   2. `dem bench` at 1 and 2 threads (mu from the file, walls pushed with f0);
 #   3. the same packing as a LAMMPS data file, LAMMPS serial (1 process) and,
 #      when LAMMPS is an MPI build and mpirun exists, 2 MPI ranks; LAMMPS's own
@@ -72,6 +74,7 @@ T_START=-50
 SIZES_3D="1100 4352"
 PREPARE_MAX_3D=1100
 T_START_3D=-5
+SETTLE_2D=0.02
 SETTLE_3D=0.005
 while [ $# -gt 0 ]; do
     case "$1" in
@@ -143,7 +146,11 @@ ensure_packing() {
         prefix="$OUT/packing_n"; pmax="$PREPARE_MAX"; tstart="$T_START"
     fi
     local pack="$prefix$n.json"
-    if [ -f "$pack" ]; then echo "$pack"; return; fi
+    # a tiled packing without its settle log is from before the seams were
+    # mirrored and settled (plain copies, not at rest): make it again
+    if [ -f "$pack" ] && { [ "$n" -le "$pmax" ] || [ -f "$pack.settle.log" ]; }; then
+        echo "$pack"; return
+    fi
     if [ "$n" -le "$pmax" ]; then
         echo "preparing ${dim}D N=$n (dem prepare --dim $dim --t-start $tstart, cached in $pack) ..." >&2
         "$DEM" prepare --dim "$dim" --n "$n" --seed 1 --t-start "$tstart" --out "$pack.tmp" > "$pack.prepare.log"
@@ -163,17 +170,14 @@ ensure_packing() {
             "$DEM" prepare --dim "$dim" --n "$n0" --seed 1 --t-start "$tstart" --out "$src.tmp" > "$src.prepare.log"
             mv "$src.tmp" "$src"
         fi
-        if [ "$dim" = 3 ]; then
-            # mirrored tiles (tile_packing.py's 3D default), then let the
-            # seams relax elastically (their contacts carry twice the wall
-            # force they replace) for SETTLE_3D time units
-            python3 scripts/lammps/tile_packing.py "$src" "$kt" "$pack.tiled" >&2
-            "$DEM" settle --packing "$pack.tiled" --time "$SETTLE_3D" --out "$pack.tmp" > "$pack.settle.log"
-            rm "$pack.tiled"
-            mv "$pack.tmp" "$pack"
-        else
-            python3 scripts/lammps/tile_packing.py "$src" "$kt" "$pack" >&2
-        fi
+        # mirrored tiles (tile_packing.py's default), then let the seams
+        # relax elastically (their contacts carry twice the wall force they
+        # replace): plain copies rearrange and drain the packing
+        local settle="$SETTLE_2D"; [ "$dim" = 3 ] && settle="$SETTLE_3D"
+        python3 scripts/lammps/tile_packing.py "$src" "$kt" "$pack.tiled" >&2
+        "$DEM" settle --packing "$pack.tiled" --time "$settle" --out "$pack.tmp" > "$pack.settle.log"
+        rm "$pack.tiled"
+        mv "$pack.tmp" "$pack"
     fi
     echo "$pack"
 }

@@ -19,15 +19,17 @@ gamma are recomputed from the new masses with the same dt factor (dt = c
 sqrt(m_min/kn), gamma = 0.9 sqrt(kn m_mean)); kn, kt, mu unchanged. Only
 the seams where walls were differ from a packing prepared at that N.
 
-The seams: a grain that touched a wall has lost it. Copies side by side
-(2D, the default there) leave it unbalanced against holes of the next copy:
-a slightly looser layer that rearranges. In 3D the seams are planes holding
-~20 % of the grains (N = 4352 from 544), and that rearrangement drains a
-tenth of the contacts within 300 steps, so there every other copy is
-MIRRORED across the seam (default in 3D, --mirror / --no-mirror): a grain
-that overlapped the wall by d now meets its own mirror image head-on with
-overlap 2 d, along the wall normal: the seam carries twice the wall force,
-which an elastic shift of d/2 per grain relaxes, no rearrangement.
+The seams: a grain that touched a wall has lost it. Plain copies side by
+side leave it unbalanced against the holes of the next copy: a looser layer
+that rearranges and drains the packing (2D, 4 x 4 copies of a prepared 256:
+7284 -> 6650 touching pairs in 2e4 steps with the walls pushed, E_kin up to
+2e-4; LAMMPS with fixed walls kept 1941). So every other copy is MIRRORED
+across the seam (the default, --no-mirror for plain copies): a grain that
+overlapped the wall by d now meets its own mirror image head-on with overlap
+2 d, along the wall normal: the seam carries twice the wall force, which an
+elastic shift of d/2 per grain relaxes, no rearrangement. `dem settle` for a
+short time then lets that shift happen (scripts/bench.sh does both; 2D 4 x 4:
+7564 -> 7496 pairs in the settle, then steady).
 
 Usage: tile_packing.py IN.json K OUT.json [--mirror | --no-mirror]
 """
@@ -41,12 +43,10 @@ import numpy as np  # noqa: E402
 import lammpsio as L  # noqa: E402
 
 
-def tile(p: L.Packing, k: int, mirror: bool | None = None) -> L.Packing:
-    """k^dim copies, lengths / k; `mirror` (default: in 3D) reflects every
-    other copy along each axis (see the module doc)."""
+def tile(p: L.Packing, k: int, mirror: bool = True) -> L.Packing:
+    """k^dim copies, lengths / k; `mirror` (default) reflects every other
+    copy along each axis (see the module doc)."""
     dim = p.dim
-    if mirror is None:
-        mirror = dim == 3
     lo = p.walls[0::2]
     length = p.walls[1::2] - lo
     rel = p.x - lo
@@ -88,9 +88,7 @@ if __name__ == "__main__":
     if len(args) != 3 or any(f not in ("--mirror", "--no-mirror") for f in flags):
         raise SystemExit(__doc__.rsplit("Usage: ", 1)[1])
     src, k, out = args[0], int(args[1]), args[2]
-    mirror = None
-    if flags:
-        mirror = flags[-1] == "--mirror"
+    mirror = not flags or flags[-1] == "--mirror"
     p = L.load_packing(src)
     q = tile(p, k, mirror)
     L.save_packing(q, out)
