@@ -118,7 +118,7 @@ def dem_binary(explicit: str | None) -> str:
     return exe
 
 
-def engine_records(dem: str, packing: str, steps: int, every: int, out: str) -> list[dict]:
+def engine_records(dem: str, packing: str, steps: int, every: int, out: str, dim: int = 2) -> list[dict]:
     subprocess.run([dem, "trajectory", "--packing", packing, "--steps", str(steps),
                     "--every", str(every), "--fixed-walls", "--out", out], check=True)
     with open(out) as f:
@@ -128,13 +128,16 @@ def engine_records(dem: str, packing: str, steps: int, every: int, out: str) -> 
         c = r["contacts"]
         i = np.asarray(c["i"], int); j = np.asarray(c["j"], int)
         fn = np.asarray(c["normal_force"], float); ft = np.asarray(c["tangential_force"], float)
+        if dim == 3:   # the tangential force vector on i, 3 per contact
+            ft = ft.reshape(-1, 3)
         if len(i) and np.any(i >= j):
             raise SystemExit("engine trajectory: contacts must have i < j")
         o = np.lexsort((j, i))
         recs.append({"step": int(r["step"]), "time": float(r["time"]),
-                     "position": np.asarray(r["position"], float).reshape(-1, 2),
-                     "velocity": np.asarray(r["velocity"], float).reshape(-1, 2),
-                     "angular_velocity": np.asarray(r["angular_velocity"], float),
+                     "position": np.asarray(r["position"], float).reshape(-1, dim),
+                     "velocity": np.asarray(r["velocity"], float).reshape(-1, dim),
+                     "angular_velocity": (np.asarray(r["angular_velocity"], float) if dim == 2 else
+                                          np.asarray(r["angular_velocity"], float).reshape(-1, 3)),
                      "kinetic_energy": float(r["kinetic_energy"]),
                      "contacts": {"i": i[o], "j": j[o], "normal_force": fn[o], "tangential_force": ft[o]}})
     return recs
@@ -168,9 +171,15 @@ def lammps_forces_at_half_step(p: L.Packing, rec: dict) -> None:
     F_t(full) = -kt xi - gamma_t v_t(full), so F_t(half) = F_t(full) +
     gamma_t (v_t(full) - v_t(half)); the spring had been shortened during the
     step so that this is the capped force when the contact slid. When
-    single() itself capped (sliding at the dump) xi is not recoverable and the
-    sliding force mu F_n(half) is used. The overlap factor is not applied
-    (LAMMPS's own kinematics). Modifies rec["contacts"] in place."""
+    single() itself capped (sliding at the dump) xi is not recoverable: in
+    2D the sliding force mu F_n(half) with F_t(full)'s sign is used; in 3D
+    single() gives the direction u of its trial force T = F_t(half) - g,
+    g = gamma_t (v_t(full) - v_t(half)), and F_t(half) = s u + g with s > 0
+    such that |F_t(half)| = mu F_n(half) (the same rule: exact when the
+    contact slid during the step too). The overlap factor is not applied
+    (LAMMPS's own kinematics). In 3D the springs keep their direction
+    between the force evaluation and the dump (same positions, same normal).
+    Modifies rec["contacts"] in place."""
     pr = p.params
     dt = pr["dt"]
     c = rec["contacts"]
@@ -178,32 +187,54 @@ def lammps_forces_at_half_step(p: L.Packing, rec: dict) -> None:
     if len(i) == 0:
         return
     m, I, r = p.mass, p.inertia, p.radius
-    vh = rec["velocity"] - 0.5 * dt * rec["force"] / m[:, None]
-    wh = rec["angular_velocity"] - 0.5 * dt * rec["torque"] / I
     x = rec["position"]
     d = x[i] - x[j]
     dist = np.linalg.norm(d, axis=1)
     n = d / dist[:, None]
-    t = np.stack([-n[:, 1], n[:, 0]], 1)
     delta = r[i] + r[j] - dist
+    if p.dim == 2:
+        vh = rec["velocity"] - 0.5 * dt * rec["force"] / m[:, None]
+        wh = rec["angular_velocity"] - 0.5 * dt * rec["torque"] / I
+        t = np.stack([-n[:, 1], n[:, 0]], 1)
 
-    def kin(v, w):
-        vr = v[i] - v[j]
-        return (vr * n).sum(1), (vr * t).sum(1) - r[i] * w[i] - r[j] * w[j]
+        def kin(v, w):
+            vr = v[i] - v[j]
+            return (vr * n).sum(1), (vr * t).sum(1) - r[i] * w[i] - r[j] * w[j]
+    else:
+        vh = rec["velocity"] - 0.5 * dt * rec["force"] / m[:, None]
+        wh = rec["angular_velocity"] - 0.5 * dt * rec["torque"] / I[:, None]
+
+        def kin(v, w):
+            vr = v[i] - v[j]
+            vn = (vr * n).sum(1)
+            wr = r[i][:, None] * w[i] + r[j][:, None] * w[j]
+            return vn, vr - n * vn[:, None] - np.cross(wr, n)
 
     vn_f, vt_f = kin(rec["velocity"], rec["angular_velocity"])
     vn_h, vt_h = kin(vh, wh)
     fn_h = np.maximum(0.0, pr["kn"] * delta - pr["gamma_n"] * vn_h)
     fn_f = np.maximum(0.0, pr["kn"] * delta - pr["gamma_n"] * vn_f)
     ft_f = c["tangential_force"]
-    capped = np.abs(ft_f) >= pr["mu"] * fn_f * (1 - 1e-9)
-    ft_h = ft_f + pr["gamma_t"] * (vt_f - vt_h)
-    ft_h = np.where(capped, np.sign(ft_f) * pr["mu"] * fn_h, ft_h)
-    # Sliding at the dump: F_t(half) = mu F_n(half) if the contact also slid
-    # during the step; if it did not, |F_t(half)| lies in the window
+    g = pr["gamma_t"] * (vt_f - vt_h)
+    ft_h = ft_f + g
+    if p.dim == 2:
+        capped = np.abs(ft_f) >= pr["mu"] * fn_f * (1 - 1e-9)
+        ft_h = np.where(capped, np.sign(ft_f) * pr["mu"] * fn_h, ft_h)
+        dvt = np.abs(vt_f - vt_h)
+    else:
+        fs = np.linalg.norm(ft_f, axis=1)
+        capped = fs >= pr["mu"] * fn_f * (1 - 1e-9)
+        u = ft_f / np.where(fs > 0, fs, 1.0)[:, None]
+        ug = (u * g).sum(1)
+        cap = pr["mu"] * fn_h
+        s_ = -ug + np.sqrt(np.maximum(0.0, ug ** 2 - (g * g).sum(1) + cap ** 2))
+        ft_h = np.where(capped[:, None], s_[:, None] * u + g, ft_h)
+        dvt = np.linalg.norm(vt_f - vt_h, axis=1)
+    # Sliding at the dump: F_t(half) is the value above if the contact also
+    # slid during the step; if it did not, |F_t(half)| lies in the window
     # (mu F_n(full) - gamma_t |dv_t|, mu F_n(half)) below the cap. The window's
     # width is the uncertainty of the converted value.
-    unc = pr["gamma_t"] * np.abs(vt_f - vt_h) + pr["mu"] * np.abs(fn_h - fn_f)
+    unc = pr["gamma_t"] * dvt + pr["mu"] * np.abs(fn_h - fn_f)
     c["normal_force"] = fn_h
     c["tangential_force"] = ft_h
     c["ft_uncertainty"] = np.where(capped, unc, 0.0)
@@ -214,12 +245,19 @@ def lammps_forces_at_half_step(p: L.Packing, rec: dict) -> None:
 # ---------------------------------------------------------------------------
 
 def kinetic_energy(p: L.Packing, rec: dict) -> float:
+    w = rec["angular_velocity"]
+    w2 = w ** 2 if w.ndim == 1 else (w ** 2).sum(1)
     return float(0.5 * (p.mass * (rec["velocity"] ** 2).sum(1)).sum()
-                 + 0.5 * (p.inertia * rec["angular_velocity"] ** 2).sum())
+                 + 0.5 * (p.inertia * w2).sum())
+
+
+def tmag(ft):
+    """|F_t|: the component's magnitude in 2D, the vector's norm in 3D."""
+    return np.abs(ft) if ft.ndim == 1 else np.linalg.norm(ft, axis=1)
 
 
 def status(fn, ft, mu, tol=1e-9):
-    return np.where(np.abs(ft) >= mu * fn * (1 - tol), "S", "C")
+    return np.where(tmag(ft) >= mu * fn * (1 - tol), "S", "C")
 
 
 def compare(p: L.Packing, A: list[dict], B: list[dict], names=("engine", "LAMMPS"),
@@ -236,7 +274,8 @@ def compare(p: L.Packing, A: list[dict], B: list[dict], names=("engine", "LAMMPS
     r_min = p.radius.min()
     x0 = pairs[0][1]["position"]
     motion = max(np.abs(b["position"] - x0).max() for _, b in pairs)
-    vmax = max(max(np.abs(b["velocity"]).max(), np.abs(b["angular_velocity"] * p.radius).max())
+    rw = p.radius if p.dim == 2 else p.radius[:, None]   # r w, a velocity
+    vmax = max(max(np.abs(b["velocity"]).max(), np.abs(b["angular_velocity"] * rw).max())
                for _, b in pairs)
     ke = [(kinetic_energy(p, a), kinetic_energy(p, b)) for a, b in pairs]
     kemax = max(max(k) for k in ke)
@@ -262,20 +301,20 @@ def compare(p: L.Packing, A: list[dict], B: list[dict], names=("engine", "LAMMPS
     for (a, b), (kea, keb) in zip(pairs, ke):
         dx = np.abs(a["position"] - b["position"]).max()
         dv = max(np.abs(a["velocity"] - b["velocity"]).max(),
-                 np.abs((a["angular_velocity"] - b["angular_velocity"]) * p.radius).max())
+                 np.abs((a["angular_velocity"] - b["angular_velocity"]) * rw).max())
         dke = abs(kea - keb)
         tol["f"] = tol_rel * fn_mean + 2 * kn * dx + 1e-12 * fn_mean
         ca, cb = a["contacts"], b["contacts"]
         if a["step"] in skip_forces_at:
             ca = cb = {"i": np.zeros(0, int), "j": np.zeros(0, int), "normal_force": np.zeros(0),
-                       "tangential_force": np.zeros(0)}
+                       "tangential_force": np.zeros(0) if p.dim == 2 else np.zeros((0, 3))}
         ka = {(int(x), int(y)): k for k, (x, y) in enumerate(zip(ca["i"], ca["j"]))}
         kb = {(int(x), int(y)): k for k, (x, y) in enumerate(zip(cb["i"], cb["j"]))}
         common = sorted(set(ka) & set(kb))
         only = sorted(set(ka) ^ set(kb))
         ia = np.array([ka[c] for c in common], int); ib = np.array([kb[c] for c in common], int)
         dfn = np.abs(ca["normal_force"][ia] - cb["normal_force"][ib]) if common else np.zeros(0)
-        dft = np.abs(ca["tangential_force"][ia] - cb["tangential_force"][ib]) if common else np.zeros(0)
+        dft = tmag(ca["tangential_force"][ia] - cb["tangential_force"][ib]) if common else np.zeros(0)
         # minus the uncertainty of converted LAMMPS values (see lammps_forces_at_half_step)
         unc = np.zeros(len(common))
         for cc, ii in ((ca, ia), (cb, ib)):
@@ -291,8 +330,8 @@ def compare(p: L.Packing, A: list[dict], B: list[dict], names=("engine", "LAMMPS
             if u != w:
                 # borderline if |F_t| is within the force tolerance of mu F_n in both codes
                 fa = ca["normal_force"][ia[k]]; fb_ = cb["normal_force"][ib[k]]
-                gap = max(abs(abs(ca["tangential_force"][ia[k]]) - mu * fa),
-                          abs(abs(cb["tangential_force"][ib[k]]) - mu * fb_))
+                gap = max(abs(float(tmag(ca["tangential_force"][ia[k]][None])[0]) - mu * fa),
+                          abs(float(tmag(cb["tangential_force"][ib[k]][None])[0]) - mu * fb_))
                 if gap <= tol["f"] + unc[k]:
                     borderline += 1
                 else:
@@ -345,43 +384,60 @@ def compare(p: L.Packing, A: list[dict], B: list[dict], names=("engine", "LAMMPS
 # Wall law check
 # ---------------------------------------------------------------------------
 
-def wall_law_check(workdir: str, dem: str | None = None) -> tuple[bool, bool]:
-    """Four spinning disks thrown at the four walls of an otherwise empty box,
-    one at rest touching a wall, one resting in a wall corner: LAMMPS (fix
-    wall/gran granular hooke, velocity damping, mu = 0, limit_damping) must
-    reproduce the engine's wall law F = max(0, kn (r - d) - gamma_n v_n) (the
-    numpy reference) to rounding -- the rebound (elastic + damped, with the
-    clipping of attractive damping at the end of the contact) and the spin,
-    which a frictionless wall cannot change. With `dem`, the engine runs the
-    same disks too. Returns (LAMMPS ok, engine ok)."""
-    r = np.array([0.05, 0.04, 0.06, 0.045, 0.05, 0.05])
-    x = np.array([[0.2, 0.5], [0.8, 0.5], [0.5, 0.2], [0.5, 0.8], [0.3, 0.0505], [0.949, 0.951]])
-    v = np.array([[-1.0, 0.1], [0.7, -0.05], [0.02, -0.9], [0.0, 1.2], [0.0, 0.0], [0.0, 0.0]])
-    w = np.array([20.0, -10.0, 5.0, 0.0, 3.0, 0.0])
-    params = L.default_params(r)
+def wall_law_check(workdir: str, dem: str | None = None, dim: int = 2) -> tuple[bool, bool]:
+    """2D: four spinning disks thrown at the four walls of an otherwise empty
+    box, one at rest touching a wall, one resting in a wall corner; 3D: six
+    spinning spheres thrown at the six walls, one at rest touching a wall,
+    one in a corner of three walls. LAMMPS (fix wall/gran granular hooke,
+    velocity damping, mu = 0, limit_damping) must reproduce the engine's wall
+    law F = max(0, kn (r - d) - gamma_n v_n) (the numpy reference) to
+    rounding -- the rebound (elastic + damped, with the clipping of
+    attractive damping at the end of the contact) and the spin, which a
+    frictionless wall cannot change. With `dem`, the engine runs the same
+    grains too. Returns (LAMMPS ok, engine ok)."""
+    if dim == 2:
+        r = np.array([0.05, 0.04, 0.06, 0.045, 0.05, 0.05])
+        x = np.array([[0.2, 0.5], [0.8, 0.5], [0.5, 0.2], [0.5, 0.8], [0.3, 0.0505], [0.949, 0.951]])
+        v = np.array([[-1.0, 0.1], [0.7, -0.05], [0.02, -0.9], [0.0, 1.2], [0.0, 0.0], [0.0, 0.0]])
+        w = np.array([20.0, -10.0, 5.0, 0.0, 3.0, 0.0])
+        duration = 0.25
+    else:
+        # thrown from 0.03 off their wall (the 3D time step is ~4x shorter)
+        r = np.array([0.05, 0.04, 0.06, 0.045, 0.055, 0.05, 0.05, 0.05])
+        x = np.array([[0.08, 0.5, 0.5], [0.93, 0.3, 0.5], [0.3, 0.09, 0.3], [0.7, 0.925, 0.7],
+                      [0.5, 0.7, 0.085], [0.3, 0.3, 0.92], [0.7, 0.3, 0.0495], [0.951, 0.951, 0.9505]])
+        v = np.array([[-1.0, 0.1, 0.05], [0.7, -0.05, 0.1], [0.02, -0.9, 0.0], [0.0, 1.2, -0.1],
+                      [0.1, 0.0, -0.8], [0.0, 0.05, 1.1], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+        w = np.array([[20.0, -5.0, 3.0], [-10.0, 0.0, 4.0], [5.0, 5.0, 5.0], [0.0, 0.0, 0.0],
+                      [-3.0, 8.0, 0.0], [0.0, 0.0, -12.0], [3.0, -2.0, 1.0], [0.0, 0.0, 0.0]])
+        duration = 0.08
+    params = L.default_params(r, dim=dim)
     params["mu"] = 0.25
-    p = L.Packing(params=params, walls=np.array([0.0, 1.0, 0.0, 1.0]), wall_vel=np.zeros(4),
-                  radius=r, x=x, v=v, w=w, raw={"dim": 2})
-    steps = int(0.25 / params["dt"])
+    walls = np.array([0.0, 1.0] * dim)
+    p = L.Packing(params=params, walls=walls, wall_vel=np.zeros(2 * dim),
+                  radius=r, x=x, v=v, w=w, raw={"dim": dim})
+    thrown = np.abs(v).max(1) > 0.5
+    steps = int(duration / params["dt"])
     every = steps // 10
     lam = L.lammps_crosscheck_run(p, steps, every, os.path.join(workdir, "wall_law"))
     ref = reference_records(p, steps, every, overlap_factor=False, lever="contact")
     err = max(np.abs(a["position"] - b["position"]).max() for a, b in zip(ref, lam)) / r.min()
     errv = max(np.abs(a["velocity"] - b["velocity"]).max() for a, b in zip(ref, lam))
     spin = np.abs(lam[-1]["angular_velocity"] - w).max()
-    bounced = np.sign(lam[-1]["velocity"][:4]) != np.sign(v[:4])
-    rebound = np.all(bounced[np.abs(v[:4]) > 0.5])
+    bounced = np.sign(lam[-1]["velocity"][thrown]) != np.sign(v[thrown])
+    rebound = np.all(bounced[np.abs(v[thrown]) > 0.5])
     ok = err < 1e-9 and errv < 1e-9 and spin == 0.0 and rebound
-    print(f"wall law check (LAMMPS fix wall/gran vs max(0, kn(r-d) - gamma_n v_n)): "
+    print(f"wall law check ({dim}D, LAMMPS fix wall/gran vs max(0, kn(r-d) - gamma_n v_n)): "
           f"max dx/r_min={err:.2e}, max dv={errv:.2e}, spin change={spin:.1e}, "
-          f"all thrown disks rebounded={bool(rebound)}: {'OK' if ok else 'FAILED'}")
+          f"all thrown grains rebounded={bool(rebound)}: {'OK' if ok else 'FAILED'}")
     if dem and ok:
-        # the same six disks through the engine (fixed walls): its wall law
+        # the same grains through the engine (fixed walls): its wall law
         # against LAMMPS's directly (no grain-grain contact here, so the
         # overlap factor and lever arm play no part: agreement to rounding)
         path = os.path.join(workdir, "wall_law", "packing.json")
         L.save_packing(p, path)
-        eng = engine_records(dem, path, steps, every, os.path.join(workdir, "wall_law", "engine_traj.json"))
+        eng = engine_records(dem, path, steps, every, os.path.join(workdir, "wall_law", "engine_traj.json"),
+                             dim=dim)
         bs = {r["step"]: r for r in lam}
         common = [(a, bs[a["step"]]) for a in eng if a["step"] in bs]
         e_x = max(np.abs(a["position"] - b["position"]).max() for a, b in common) / r.min()
@@ -401,21 +457,27 @@ def perturbed(p: L.Packing, amplitude: float, seed: int) -> L.Packing:
     [-a, a] per component, centre-of-mass motion removed; spins a/r), so that
     there is motion, sliding and contact changes to compare."""
     rng = np.random.default_rng(seed)
-    q = L.Packing(params=dict(p.params), walls=p.walls.copy(), wall_vel=np.zeros(4),
+    q = L.Packing(params=dict(p.params), walls=p.walls.copy(), wall_vel=np.zeros(2 * p.dim),
                   radius=p.radius.copy(), x=p.x.copy(), v=p.v.copy(), w=p.w.copy(),
                   time=p.time, raw=p.raw)
     dv = rng.uniform(-amplitude, amplitude, q.v.shape)
     dv -= (q.mass[:, None] * dv).sum(0) / q.mass.sum()
     q.v = q.v + dv
-    q.w = q.w + rng.uniform(-amplitude, amplitude, q.n) / q.radius
+    if p.dim == 2:
+        q.w = q.w + rng.uniform(-amplitude, amplitude, q.n) / q.radius
+    else:
+        q.w = q.w + rng.uniform(-amplitude, amplitude, (q.n, 3)) / q.radius[:, None]
     return q
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--n", type=int, default=256)
+    ap.add_argument("--dim", type=int, choices=(2, 3), default=2,
+                    help="2: disks (dem prepare), 3: spheres (dem prepare --dim 3 --t-start -5); "
+                         "a --packing gives its own")
+    ap.add_argument("--n", type=int, default=None, help="grains (default 256 in 2D, 200 in 3D)")
     ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--packing", help="use this packing instead of `dem prepare`")
+    ap.add_argument("--packing", help="use this packing (2D or 3D) instead of `dem prepare`")
     ap.add_argument("--steps", type=int, default=4000)
     ap.add_argument("--every", type=int, default=100)
     ap.add_argument("--mu", type=float, default=0.25)
@@ -430,11 +492,22 @@ def main():
     ap.add_argument("--workdir", default=os.path.join(ROOT, "out", "crosscheck"))
     ap.add_argument("--self-test", action="store_true",
                     help="no engine: synthetic packing, the numpy reference stands in for it")
+    ap.add_argument("--engine-scale", action="append", default=[], metavar="NAME=FACTOR",
+                    help="deliberate error: multiply the engine's parameter NAME (kn, kt, gamma_n, "
+                         "gamma_t, mu) by FACTOR; the check must then fail (exit 1)")
     a = ap.parse_args()
     os.makedirs(a.workdir, exist_ok=True)
+    if a.packing:
+        with open(a.packing) as f:
+            dim = int(json.load(f).get("dim", 2))
+    else:
+        dim = a.dim
+    n = a.n if a.n is not None else (256 if dim == 2 else 200)
+    # 3D files get their own names, so that 2D and 3D runs share a workdir
+    tag = "" if dim == 2 else "3d_"
 
     print(f"LAMMPS: {L.lammps_binary()}")
-    lmp_ok, eng_ok = wall_law_check(a.workdir, None if a.self_test else dem_binary(a.dem))
+    lmp_ok, eng_ok = wall_law_check(a.workdir, None if a.self_test else dem_binary(a.dem), dim=dim)
     if not lmp_ok:
         sys.exit(2)
     if not eng_ok:
@@ -445,33 +518,43 @@ def main():
     if a.packing:
         base = L.load_packing(a.packing)
     elif a.self_test:
-        path = os.path.join(a.workdir, f"selftest_packing_n{a.n}_s{a.seed}.json")
+        path = os.path.join(a.workdir, f"selftest_packing_{tag}n{n}_s{a.seed}.json")
         if not os.path.exists(path):
-            L.save_packing(refdem.relaxed_test_packing(a.n, seed=a.seed), path)
+            L.save_packing(refdem.relaxed_test_packing(n, seed=a.seed, dim=dim), path)
         base = L.load_packing(path)
     else:
         dem = dem_binary(a.dem)
-        path = os.path.join(a.workdir, f"packing_n{a.n}_s{a.seed}.json")
+        path = os.path.join(a.workdir, f"packing_{tag}n{n}_s{a.seed}.json")
         if not os.path.exists(path):
-            subprocess.run([dem, "prepare", "--n", str(a.n), "--seed", str(a.seed), "--out", path], check=True)
+            # 3D: the short preparation (t from -5; the full one from -50
+            # takes about an hour at these N); the check needs a jammed
+            # packing, not a perfectly settled one
+            extra = [] if dim == 2 else ["--dim", "3", "--t-start", "-5"]
+            subprocess.run([dem, "prepare", "--n", str(n), "--seed", str(a.seed), "--out", path] + extra,
+                           check=True)
         base = L.load_packing(path)
     p = perturbed(base, a.perturb, a.perturb_seed) if a.perturb > 0 else base
     p.params["mu"] = a.mu
     if a.squeeze:
-        p.walls = p.walls + np.array([1, -1, 1, -1]) * a.squeeze * p.radius.min()
-    run_path = os.path.join(a.workdir, "run_packing.json")
+        p.walls = p.walls + np.array([1, -1] * dim) * a.squeeze * p.radius.min()
+    run_path = os.path.join(a.workdir, f"run_packing{'' if dim == 2 else '_3d'}.json")
     L.save_packing(p, run_path)
-    print(f"packing: N={p.n}, walls={np.round(p.walls, 5).tolist()}, dt={p.params['dt']:.4g}, "
+    print(f"packing: {dim}D, N={p.n}, walls={np.round(p.walls, 5).tolist()}, dt={p.params['dt']:.4g}, "
           f"mu={p.params['mu']}, gamma_n={p.params['gamma_n']:.4g}, {a.steps} steps, dump every {a.every}")
 
     # --- LAMMPS
-    lam = L.lammps_crosscheck_run(p, a.steps, a.every, os.path.join(a.workdir, "lammps"))
+    lam_dir = os.path.join(a.workdir, "lammps" if dim == 2 else "lammps3d")
+    lam = L.lammps_crosscheck_run(p, a.steps, a.every, lam_dir)
     ref_lmp = reference_records(p, a.steps, a.every, overlap_factor=False, lever="contact")
-    atoms = L.read_dump(os.path.join(a.workdir, "lammps", "atoms.dump"))
+    atoms = L.read_dump(os.path.join(lam_dir, "atoms.dump"))
     for rec, (_, at) in zip(lam, atoms):
         # total force and torque of the step's force evaluation, for the conversion
-        rec["force"] = np.stack([at["fx"], at["fy"]], 1)
-        rec["torque"] = at["tqz"].copy()
+        if dim == 2:
+            rec["force"] = np.stack([at["fx"], at["fy"]], 1)
+            rec["torque"] = at["tqz"].copy()
+        else:
+            rec["force"] = np.stack([at["fx"], at["fy"], at["fz"]], 1)
+            rec["torque"] = np.stack([at["tqx"], at["tqy"], at["tqz"]], 1)
         if rec["step"] > 0:   # step 0: the set-up evaluation used v(0) itself
             lammps_forces_at_half_step(p, rec)
     print("\n[1] LAMMPS set-up check: LAMMPS vs the numpy reference with LAMMPS's kinematics "
@@ -481,26 +564,47 @@ def main():
         print("LAMMPS does not reproduce the intended law: fix scripts/lammps before comparing")
         sys.exit(2)
 
-    # --- engine
+    # --- engine (optionally with a deliberate parameter error)
+    pe = p
+    if a.engine_scale:
+        pe = L.Packing(params=dict(p.params), walls=p.walls, wall_vel=p.wall_vel, radius=p.radius,
+                       x=p.x, v=p.v, w=p.w, time=p.time, raw=p.raw)
+        for item in a.engine_scale:
+            name, _, factor = item.partition("=")
+            if name not in ("kn", "kt", "gamma_n", "gamma_t", "mu"):
+                raise SystemExit(f"--engine-scale {item}: kn, kt, gamma_n, gamma_t or mu")
+            pe.params[name] *= float(factor)
+        print(f"\n(deliberate error: the engine runs with {', '.join(a.engine_scale)})")
+    frame = "engine"   # 3D: the engine's tangent-plane rule (math.rs tangent_rotate)
     if a.self_test:
         print("\n(self-test: the numpy reference with model.md's kinematics stands in for the engine)")
-        eng = reference_records(p, a.steps, a.every, overlap_factor=True, lever="radius",
-                                lammps_setup_quirk=False)
+        eng = reference_records(pe, a.steps, a.every, overlap_factor=True, lever="radius",
+                                lammps_setup_quirk=False, tangent_frame=frame)
     else:
         dem = dem_binary(a.dem)
-        eng = engine_records(dem, run_path, a.steps, a.every, os.path.join(a.workdir, "engine_traj.json"))
+        eng_path = run_path
+        if pe is not p:
+            eng_path = os.path.join(a.workdir, f"run_packing_scaled{'' if dim == 2 else '_3d'}.json")
+            L.save_packing(pe, eng_path)
+        eng = engine_records(dem, eng_path, a.steps, a.every,
+                             os.path.join(a.workdir, f"engine_traj{'' if dim == 2 else '_3d'}.json"), dim=dim)
         for r in eng:
             ke = kinetic_energy(p, r)
             if abs(ke - r["kinetic_energy"]) > 1e-9 * max(ke, 1e-300):
                 print(f"note: engine kinetic_energy at step {r['step']} = {r['kinetic_energy']:.6g}, "
                       f"from its velocities {ke:.6g}")
         # Which convention for the initial force evaluation does the engine use?
-        # (granular-dem's first version advances the springs there too.)
-        for adv in (True, False):
-            ref_model = reference_records(p, a.steps, a.every, overlap_factor=True, lever="radius",
-                                          lammps_setup_quirk=False, advance_springs_at_setup=adv)
+        # granular-dem (Simulation::evaluate_forces, since 6832226) caps the
+        # reported forces but keeps the springs (zero); its first version
+        # advanced the springs there and kept the shortened ones.
+        setups = (("neither advanced nor shortened", dict(restore_springs_at_setup=True)),
+                  ("advanced", dict(advance_springs_at_setup=True)),
+                  ("not advanced, shortened where capped", dict(advance_springs_at_setup=False)))
+        for label, setup in setups:
+            ref_model = reference_records(pe, a.steps, a.every, overlap_factor=True, lever="radius",
+                                          lammps_setup_quirk=False, tangent_frame=frame, **setup)
             print("\n[2] engine vs the numpy reference with model.md's kinematics (information): "
-                  f"springs {'advanced' if adv else 'not advanced'} in the initial force evaluation")
+                  f"springs {label} in the initial force evaluation")
             # rounding differences grow in a long run: agreement to 1e-6 of the
             # scales is "the same law"; a law difference gives ~eps ~ 1e-3
             r2 = compare(p, eng, ref_model, names=("engine", "reference(model.md)"), k_tol=1.0, eps=1e-6,

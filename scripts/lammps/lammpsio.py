@@ -12,9 +12,9 @@ Conventions shared with the engine (model.md sections 1-2):
   * disks of density rho: mass m = rho*pi*r^2, inertia I = m r^2 / 2;
     spheres (dim 3): m = rho 4/3 pi r^3, I = 2/5 m r^2;
   * walls in the order x_lo, x_hi, y_lo, y_hi (, z_lo, z_hi);
-  * contact normal n = (x_i - x_j)/|x_i - x_j| (from j to i), tangent
-    t = (-n_y, n_x); the tangential force is the signed component along t of
-    the force on i;
+  * contact normal n = (x_i - x_j)/|x_i - x_j| (from j to i); in 2D tangent
+    t = (-n_y, n_x) and the tangential force is the signed component along t
+    of the force on i, in 3D it is the vector (in the tangent plane);
   * contacts are reported for i < j with 0-based indices in packing order.
 LAMMPS atom ids are 1-based: id = index + 1.
 """
@@ -112,9 +112,11 @@ def save_packing(p: Packing, path: str) -> None:
         json.dump(d, f)
 
 
-def default_params(radius: np.ndarray, density: float = 1.0, dt_factor: float = 0.01) -> dict:
-    """model.md section 1 defaults for the given radii."""
-    m = density * math.pi * radius ** 2
+def default_params(radius: np.ndarray, density: float = 1.0, dt_factor: float = 0.01,
+                   dim: int = 2) -> dict:
+    """model.md section 1 defaults for the given radii (disks, or spheres
+    with dim = 3)."""
+    m = density * grain_volume(radius, dim)
     kn = 1600.0
     gamma = 0.9 * math.sqrt(kn * m.mean())
     return {"kn": kn, "kt": kn, "gamma_n": gamma, "gamma_t": gamma, "mu": 0.25,
@@ -155,6 +157,36 @@ def make_test_packing(n: int, seed: int = 1, v_scale: float = 0.05, spacing: flo
     w = rng.uniform(-v_scale, v_scale, n) / r_max
     return Packing(params=params, walls=walls, wall_vel=np.zeros(4), radius=radius,
                    x=pts, v=v, w=w, raw={"dim": 2})
+
+
+def make_test_packing_3d(n: int, seed: int = 1, v_scale: float = 0.05,
+                         spacing: float = 1.77) -> Packing:
+    """3D stand-in for `dem prepare --dim 3` (for the cross-check's
+    --self-test): spheres with radii uniform in [0.7, 1] r_max on an fcc
+    lattice of nearest-neighbour distance `spacing` r_max, slightly
+    jittered, inside six walls that touch the outer layers; neighbours with
+    r_i + r_j > spacing r_max overlap. The first n sites of the smallest cube
+    of fcc cells that holds them, r_max so that it is about 0.8 across."""
+    rng = np.random.default_rng(seed)
+    k = max(1, int(math.ceil((n / 4) ** (1 / 3))))
+    cube = spacing * math.sqrt(2)            # fcc cube edge in r_max
+    r_max = 0.8 / (k * cube + 2)
+    basis = np.array([[0, 0, 0], [0.5, 0.5, 0], [0.5, 0, 0.5], [0, 0.5, 0.5]])
+    cells = np.array(list(itertools.product(range(k), repeat=3)), float)
+    pts = (cells[:, None, :] + basis[None]).reshape(-1, 3)
+    pts = pts[np.lexsort((pts[:, 0], pts[:, 1], pts[:, 2]))][:n]   # layer by layer in z
+    pts = pts * cube * r_max + r_max + 0.1
+    pts += rng.uniform(-0.002, 0.002, pts.shape) * r_max
+    radius = rng.uniform(0.7, 1.0, n) * r_max
+    walls = np.array([f(pts[:, a]) + s * r_max * 0.99 for a in range(3)
+                      for f, s in ((np.min, -1), (np.max, 1))])
+    params = default_params(radius, dim=3)
+    m = params["density"] * grain_volume(radius, 3)
+    v = rng.uniform(-v_scale, v_scale, (n, 3))
+    v -= (m[:, None] * v).sum(0) / m.sum()
+    w = rng.uniform(-v_scale, v_scale, (n, 3)) / r_max
+    return Packing(params=params, walls=walls, wall_vel=np.zeros(6), radius=radius,
+                   x=pts, v=v, w=w, raw={"dim": 3})
 
 
 def mean_effective_mass(p: Packing) -> float:
@@ -363,23 +395,26 @@ def read_dump(path: str) -> list[tuple[int, dict[str, np.ndarray]]]:
 
 def lammps_crosscheck_run(p: Packing, steps: int, every: int, workdir: str,
                           skin_factor: float = 0.3) -> list[dict]:
-    """Run in.crosscheck.lmp from packing `p` (fixed walls at p.walls) and
-    return the records in the engine's trajectory layout:
-    [{"step", "position" (N,2), "velocity" (N,2), "angular_velocity" (N,),
-      "contacts": {"i", "j", "normal_force", "tangential_force"}}, ...]
-    with 0-based indices, i < j, touching pairs only."""
-    if p.dim != 2:
-        raise SystemExit("the cross-check (in.crosscheck.lmp, refdem.py) is 2D only")
+    """Run in.crosscheck.lmp from packing `p` (fixed walls at p.walls, 2D or
+    3D) and return the records in the engine's trajectory layout:
+    [{"step", "position" (N,dim), "velocity" (N,dim), "angular_velocity"
+      (N,) in 2D, (N,3) in 3D, "contacts": {"i", "j", "normal_force",
+      "tangential_force"}}, ...]
+    with 0-based indices, i < j, touching pairs only; the tangential force on
+    i is its component along t = (-n_y, n_x) in 2D, the vector (K,3) in 3D."""
+    dim = p.dim
     os.makedirs(workdir, exist_ok=True)
     write_data_file(p, os.path.join(workdir, "packing.data"))
     pr = p.params
-    xlo, xhi, ylo, yhi = p.walls
-    variables = dict(data="packing.data", rho=float(pr.get("density", 1.0)),
+    names = "xyz"[:dim]
+    variables = dict(data="packing.data", dim=dim, rho=float(pr.get("density", 1.0)),
                      skin=float(skin_factor * p.radius.max()),
                      kn=float(pr["kn"]), kt=float(pr["kt"]), gn=float(pr["gamma_n"]),
                      xgt=float(pr["gamma_t"] / pr["gamma_n"]), mu=float(pr["mu"]),
-                     dt=float(pr["dt"]), steps=steps, every=every, prefix="",
-                     xlo=float(xlo), xhi=float(xhi), ylo=float(ylo), yhi=float(yhi))
+                     dt=float(pr["dt"]), steps=steps, every=every, prefix="")
+    for a, c in enumerate(names):
+        variables[f"{c}lo"] = float(p.walls[2 * a])
+        variables[f"{c}hi"] = float(p.walls[2 * a + 1])
     run_lammps(os.path.join(HERE, "in.crosscheck.lmp"), variables, workdir)
     atoms = read_dump(os.path.join(workdir, "atoms.dump"))
     contacts = dict(read_dump(os.path.join(workdir, "contacts.dump")))
@@ -388,32 +423,40 @@ def lammps_crosscheck_run(p: Packing, steps: int, every: int, workdir: str,
         ids = a["id"].astype(int) - 1
         assert np.array_equal(ids, np.arange(p.n)), "atom dump not sorted / atoms lost"
         rec = {"step": step, "time": step * pr["dt"],
-               "position": np.stack([a["x"], a["y"]], 1),
-               "velocity": np.stack([a["vx"], a["vy"]], 1),
-               "angular_velocity": a["omegaz"].copy(),
+               "position": np.stack([a[c] for c in names], 1),
+               "velocity": np.stack([a["v" + c] for c in names], 1),
+               "angular_velocity": (a["omegaz"].copy() if dim == 2 else
+                                    np.stack([a["omega" + c] for c in "xyz"], 1)),
                "mass": a["mass"].copy()}
         c = contacts.get(step)
         if c is None or len(c.get("c_pid[1]", [])) == 0:
             rec["contacts"] = {"i": np.zeros(0, int), "j": np.zeros(0, int),
-                               "normal_force": np.zeros(0), "tangential_force": np.zeros(0)}
+                               "normal_force": np.zeros(0),
+                               "tangential_force": np.zeros(0) if dim == 2 else np.zeros((0, 3))}
         else:
             i = c["c_pid[1]"].astype(int) - 1
             j = c["c_pid[2]"].astype(int) - 1
             dist, fn = c["c_pf[1]"], c["c_pf[2]"]
-            fs = np.stack([c["c_pf[3]"], c["c_pf[4]"]], 1)
-            dx = np.stack([c["c_pf[5]"], c["c_pf[6]"]], 1)       # x_i - x_j
+            fs = np.stack([c[f"c_pf[{3 + k}]"] for k in range(dim)], 1)
+            dx = np.stack([c[f"c_pf[{3 + dim + k}]"] for k in range(dim)], 1)   # x_i - x_j
             # sanity: the two computes list the same pairs in the same order
             dpos = rec["position"][i] - rec["position"][j]
             assert np.allclose(dpos, dx, rtol=0, atol=1e-9), "property/local and pair/local disagree"
             touch = dist < p.radius[i] + p.radius[j]
             i, j, fn, fs, dx, dist = i[touch], j[touch], fn[touch], fs[touch], dx[touch], dist[touch]
-            # tangential force on i along t = (-n_y, n_x), n = (x_i - x_j)/|.|
-            n = dx / dist[:, None]
-            ft = -n[:, 1] * fs[:, 0] + n[:, 0] * fs[:, 1]
-            # order as i < j (swap: n -> -n, t -> -t, force on j = -force on i
-            # so the signed component along the new t is unchanged)
+            if dim == 2:
+                # tangential force on i along t = (-n_y, n_x), n = (x_i - x_j)/|.|
+                n = dx / dist[:, None]
+                ft = -n[:, 1] * fs[:, 0] + n[:, 0] * fs[:, 1]
+            else:
+                ft = fs
+            # order as i < j. 2D: the swap turns n and t round and the force on
+            # j is minus the force on i, so the signed component along the new
+            # t is unchanged; 3D: the vector on j is minus the one on i.
             sw = i > j
             i[sw], j[sw] = j[sw], i[sw].copy()
+            if dim == 3:
+                ft = np.where(sw[:, None], -ft, ft)
             o = np.lexsort((j, i))
             rec["contacts"] = {"i": i[o], "j": j[o], "normal_force": fn[o], "tangential_force": ft[o]}
         records.append(rec)
