@@ -262,10 +262,11 @@ def status(fn, ft, mu, tol=1e-9):
 
 def compare(p: L.Packing, A: list[dict], B: list[dict], names=("engine", "LAMMPS"),
             k_tol: float = 10.0, eps: float | None = None, verbose=True,
-            skip_forces_at: tuple = ()) -> dict:
+            skip_forces_at: tuple = (), skip_velocities_at: tuple = ()) -> dict:
     """Compare two runs record by record. Returns a summary dict with the
     normalized maxima and `ok`. Contact forces and status are not compared at
-    the steps in `skip_forces_at` (positions and velocities still are)."""
+    the steps in `skip_forces_at` (positions and velocities still are),
+    velocities and kinetic energy not at those in `skip_velocities_at`."""
     mu = p.params["mu"]; kn = p.params["kn"]
     bsteps = {r["step"]: r for r in B}
     pairs = [(a, bsteps[a["step"]]) for a in A if a["step"] in bsteps]
@@ -303,6 +304,8 @@ def compare(p: L.Packing, A: list[dict], B: list[dict], names=("engine", "LAMMPS
         dv = max(np.abs(a["velocity"] - b["velocity"]).max(),
                  np.abs((a["angular_velocity"] - b["angular_velocity"]) * rw).max())
         dke = abs(kea - keb)
+        if a["step"] in skip_velocities_at:
+            dv = dke = 0.0
         tol["f"] = tol_rel * fn_mean + 2 * kn * dx + 1e-12 * fn_mean
         ca, cb = a["contacts"], b["contacts"]
         if a["step"] in skip_forces_at:
@@ -470,6 +473,49 @@ def perturbed(p: L.Packing, amplitude: float, seed: int) -> L.Packing:
     return q
 
 
+def engine_start_matching_lammps(p: L.Packing, max_iter: int = 50) -> tuple[L.Packing, float]:
+    """Initial velocities for the engine that remove the t = 0 convention (d).
+    LAMMPS's set-up force evaluation gives F_t = 0 where the trial force
+    -gamma_t v_t(0) exceeds mu F_n with a zero spring, the engine's gives
+    mu F_n (both leave the springs at zero). The convention only enters the
+    first half kick, v(dt/2) = v(0) + dt/2 f(0)/m (and the same for w). So the
+    engine is started from v'(0), w'(0) such that its own half-step velocities
+    are those of its law with LAMMPS's convention,
+        v'(0) + dt/2 f_E(v'(0))/m = v(0) + dt/2 f_Q(v(0))/m,
+    solved by fixed-point iteration: f_E (engine law and convention: capped,
+    continuous in v') depends on v' only through the damping, a contraction
+    by ~gamma dt/m ~ 1e-2 per iteration. f_E and f_Q are the numpy
+    reference's set-up forces with model.md's kinematics and the engine's or
+    LAMMPS's convention (check [2] shows that the reference is the engine to
+    rounding, step-0 forces included). From the first step on, the engine
+    then runs exactly what it would from v(0) with LAMMPS's convention; its
+    step-0 record holds v'(0). (Correcting LAMMPS's start instead does not
+    work: its set-up force jumps from mu F_n to 0 at the cap, and a contact
+    near the cap has no consistent v'.) Returns the packing and the residual
+    mismatch of the half-step velocities (max over grains of |dv|, |r dw|)."""
+    dt = p.params["dt"]
+    m = p.mass[:, None]
+    I = p.inertia if p.dim == 2 else p.inertia[:, None]
+    rr = p.radius if p.dim == 2 else p.radius[:, None]
+    model = dict(overlap_factor=True, lever="radius")
+    Q = refdem.RefDEM(p, lammps_setup_quirk=True, **model)
+    v_half = p.v + 0.5 * dt * Q.f / m
+    w_half = p.w + 0.5 * dt * Q.tq / I
+    q = L.Packing(params=dict(p.params), walls=p.walls.copy(), wall_vel=p.wall_vel.copy(),
+                  radius=p.radius.copy(), x=p.x.copy(), v=p.v.copy(), w=p.w.copy(), time=p.time, raw=p.raw)
+    res = math.inf
+    for _ in range(max_iter):
+        E = refdem.RefDEM(q, lammps_setup_quirk=False, restore_springs_at_setup=True, **model)
+        v = v_half - 0.5 * dt * E.f / m
+        w = w_half - 0.5 * dt * E.tq / I
+        # the mismatch of the current start: its half-step velocities minus the target
+        res = max(np.abs(v - q.v).max(), (np.abs(w - q.w) * rr).max())
+        if res <= 1e-17 * max(np.abs(v_half).max(), 1e-300):
+            break
+        q.v, q.w = v, w
+    return q, res
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--dim", type=int, choices=(2, 3), default=2,
@@ -488,6 +534,9 @@ def main():
                     help="move every (fixed) wall inward by this many r_min at t=0: a "
                          "pressure wave from rest, without velocity perturbation")
     ap.add_argument("--k-tol", type=float, default=10.0, help="safety factor K of the tolerances")
+    ap.add_argument("--match-start", type=int, choices=(0, 1), default=None,
+                    help="1: start the engine from velocities that remove the t=0 convention (d) "
+                         "(see engine_start_matching_lammps); default 1 in 3D, 0 in 2D")
     ap.add_argument("--dem", help="path of the dem binary (default: build it)")
     ap.add_argument("--workdir", default=os.path.join(ROOT, "out", "crosscheck"))
     ap.add_argument("--self-test", action="store_true",
@@ -575,16 +624,23 @@ def main():
                 raise SystemExit(f"--engine-scale {item}: kn, kt, gamma_n, gamma_t or mu")
             pe.params[name] *= float(factor)
         print(f"\n(deliberate error: the engine runs with {', '.join(a.engine_scale)})")
+    match_start = bool(a.match_start if a.match_start is not None else dim == 3)
+    if match_start and (np.any(pe.v != 0) or np.any(pe.w != 0)):
+        pe, res = engine_start_matching_lammps(pe)
+        dv0 = max(np.abs(pe.v - p.v).max(), np.abs(pe.w - p.w).max() * p.radius.max())
+        print(f"\nthe engine starts from v'(0) (t=0 convention (d) removed): max|v'(0) - v(0)| = {dv0:.3g}, "
+              f"residual mismatch of v(dt/2) {res:.2g}; step 0 velocities and forces are not compared")
     frame = "engine"   # 3D: the engine's tangent-plane rule (math.rs tangent_rotate)
     if a.self_test:
         print("\n(self-test: the numpy reference with model.md's kinematics stands in for the engine)")
         eng = reference_records(pe, a.steps, a.every, overlap_factor=True, lever="radius",
-                                lammps_setup_quirk=False, tangent_frame=frame)
+                                lammps_setup_quirk=False, restore_springs_at_setup=True,
+                                tangent_frame=frame)
     else:
         dem = dem_binary(a.dem)
         eng_path = run_path
-        if pe is not p:
-            eng_path = os.path.join(a.workdir, f"run_packing_scaled{'' if dim == 2 else '_3d'}.json")
+        if pe is not p:   # a deliberate error or the matched start
+            eng_path = os.path.join(a.workdir, f"run_packing_engine{'' if dim == 2 else '_3d'}.json")
             L.save_packing(pe, eng_path)
         eng = engine_records(dem, eng_path, a.steps, a.every,
                              os.path.join(a.workdir, f"engine_traj{'' if dim == 2 else '_3d'}.json"), dim=dim)
@@ -621,7 +677,8 @@ def main():
     # Step 0 forces are not compared: the initial force evaluation is a
     # convention of each code, see (d) in the docstring; the trajectories are
     # compared from step 0.
-    res = compare(p, eng, lam, names=("engine", "LAMMPS"), k_tol=a.k_tol, skip_forces_at=(0,))
+    res = compare(p, eng, lam, names=("engine", "LAMMPS"), k_tol=a.k_tol, skip_forces_at=(0,),
+                  skip_velocities_at=(0,) if match_start else ())
     sys.exit(0 if res["ok"] else 1)
 
 
