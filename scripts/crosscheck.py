@@ -2,30 +2,38 @@
 """Cross-check the engine (granular-dem, `dem trajectory`) against LAMMPS.
 
 Same packing, same velocities, mu = 0.25, fixed frictionless walls in both
-codes; LAMMPS runs pair_style granular with absolute (velocity) damping, the
-law of model.md section 2 (scripts/lammps/in.crosscheck.lmp). Compared at every
-dumped step: positions, velocities, kinetic energy, the set of touching pairs,
-their normal and tangential forces and their status (closed / sliding / open).
+codes, 2D disks or 3D spheres; LAMMPS runs pair_style granular with absolute
+(velocity) damping, the law of model.md section 2
+(scripts/lammps/in.crosscheck.lmp, `-var dim 2|3`). Compared at every dumped
+step: positions, velocities, kinetic energy, the set of touching pairs, their
+normal and tangential forces (3D: the tangential force vector) and their
+status (closed / sliding / open).
 Exit status: 0 agreement, 1 disagreement, 2 the LAMMPS set-up itself failed its
 checks (wall law or pair law against the numpy reference).
 
 Usage (from the repository root):
-  scripts/crosscheck.py                       # N=256, dem prepare, 4000 steps
+  scripts/crosscheck.py                       # 2D, N=256, dem prepare, 4000 steps
   scripts/crosscheck.py --n 256 --seed 1 --steps 4000 --every 100 --perturb 0.02
-  scripts/crosscheck.py --packing P.json      # an existing packing
-  scripts/crosscheck.py --self-test           # no engine: a synthetic packing and
+  scripts/crosscheck.py --dim 3               # 3D, N=200: dem prepare --dim 3 --t-start -5
+                                              # (~40 s), then ~30 s for the check
+  scripts/crosscheck.py --packing P.json      # an existing packing (2D or 3D, its `dim`)
+  scripts/crosscheck.py --self-test [--dim 3] # no engine: a synthetic packing and
                                               # the numpy reference in its place
+  scripts/crosscheck.py --engine-scale kt=1.05  # a deliberate 5 % error in the
+                                              # engine's kt: must exit 1
 
 Three codes take part:
   engine    target/release/dem (built here with cargo if missing);
   LAMMPS    Debian's lmp (installed if missing), in.crosscheck.lmp;
   reference scripts/lammps/refdem.py, numpy, used twice:
             - with LAMMPS's kinematics (no (1 + D_n/(r_i+r_j)) factor, torque
-              lever r - delta/2 as LAMMPS's pair granular): must reproduce
-              LAMMPS to rounding; this proves the LAMMPS input implements the
-              law we think (pair law, wall law, masses, inertia, integrator);
-            - with model.md's kinematics (the factor on, lever r, as the engine):
-              how far the engine is from the model as written (information).
+              lever r - delta/2 as LAMMPS's pair granular, LAMMPS's set-up and,
+              in 3D, its tangent-plane rule): must reproduce LAMMPS to
+              rounding; this proves the LAMMPS input implements the law we
+              think (pair law, wall law, masses, inertia, integrator);
+            - with model.md's kinematics (the factor on, lever r) and the
+              engine's set-up and tangent-plane rule: must reproduce the engine
+              to rounding (information: it says which law the engine runs).
 
 Tolerances (why): the engine and LAMMPS do not compute the same law exactly.
   (a) model.md [2.4] multiplies the translational part of the tangential rate
@@ -41,6 +49,18 @@ Tolerances (why): the engine and LAMMPS do not compute the same law exactly.
       lammps_forces_at_half_step; the conversion is exact except for contacts
       that slide at the dump, where it is exact when they also slid during
       the step.
+  (e) 3D only, the tangent plane: both codes turn the spring into the
+      current tangent plane before xi += v_t dt by projecting it (xi -= (xi.n) n)
+      and rescaling it to its old length; LAMMPS (pair granular,
+      linear_history) skips this when |xi.n| kt <= 1e-10 mu F_n, the engine
+      (math.rs tangent_rotate) never does. Neither turns the spring with the
+      pair's spin about n. Measured with the reference (LAMMPS's law, one rule
+      or the other, N=200 and N=400 3D packings): differences of 4e-13 in v,
+      1e-8 eps in every quantity -- rounding. For scale: projecting without
+      the rescaling changes ~1e-7 eps (the spring turns by ~1e-6 rad a step),
+      not turning the spring at all ~2.4 eps in v and 3.3 eps in F_n, as much
+      as (a): this check cannot tell a missing rotation from (a) and (b);
+      check [2] (engine = reference to 1e-6) can.
   Both (a) and (b) perturb the dynamics by a relative amount ~eps. The run is
   damped (gamma = 0.9 sqrt(kn m), ~0.6 of critical) and short (a few contact
   periods), so differences do not grow exponentially the way they would in a
@@ -49,32 +69,61 @@ Tolerances (why): the engine and LAMMPS do not compute the same law exactly.
   difference is measured against eps times its natural scale, with a
   safety factor K (default 10, --k-tol):
     positions    max|dx|   <= K eps max|x(t) - x(0)|  (+ 1e-9 r_min rounding)
-    velocities   max|dv|   <= K eps max|v|
+    velocities   max|dv|   <= K eps max|v|          (dv, v: v and r w)
     KE           |dKE|     <= K eps max KE
-    forces       max|dF|   <= K eps <F_n> + 2 kn max|dx|  at each record
-                 (the law difference ~eps F, plus the stiffness times the
-                 trajectory difference actually found -- itself bounded above;
-                 the tangential spring integrates the relative displacement,
-                 so kt ~ kn times the same bound covers it)
+    forces       max|dF|   <= K eps <F_n> + 2 kn max|dx| + 4 gamma max|dv|
+                 at each record (the law difference ~eps F, plus the
+                 stiffness and the damping times the trajectory difference
+                 actually found -- itself bounded above: |d delta| <= 2|dx|,
+                 |d v_n| <= 2|dv|, |d v_t| <= 4|dv|; the tangential spring
+                 integrates the relative displacement, so kt ~ kn times the
+                 same bound covers it; gamma = max(gamma_n, gamma_t). The
+                 damping term was missing until the 3D check: a contact that
+                 had just formed at N=400 (overlap 2e-6 of r_i + r_j) carried
+                 dF_n = gamma_n dv_n = 1.2e-4 against kn dx = 3e-5, at 0.995
+                 of the old tolerance)
     contacts     a pair present in one code only, or with another status,
                  must be borderline: overlap or |F_t|/(mu F_n) - 1 within the
                  same tolerances; any other mismatch is a failure.
-  Choice of K: on the N=256 packing the engine/LAMMPS differences reach at
-  most ~4 eps (velocities; positions ~1e-2 eps of the motion), and the same
-  ~4 eps when the numpy reference runs each of (a), (b) and the t=0
-  convention (d) below separately; K = 10 leaves a factor ~2.5 for other
-  packings and seeds, and still fails a 5 % error in gamma_n, kt or mu or a
-  10 % error in gamma_t (checked by running the reference with such errors
-  against LAMMPS). A real bug (a wrong sign, a missing factor 2, a missing
-  term) gives differences ~1 in these units.
-  (d) t = 0: the initial force evaluation is a convention of each code
-      (LAMMPS's set-up does not advance the springs and zeroes F_t where
-      -gamma_t v_t exceeds mu F_n with a zero spring; the engine advances the
-      springs by v_t dt and caps). It matters only with non-zero initial
-      velocities (--perturb): its relative size is kt dt/gamma_t ~ 1e-2 on
-      the damping part of F_t during the first step. The forces at step 0 are
-      therefore not compared. --squeeze starts from rest instead (walls moved
-      inward), without this effect.
+  (d) t = 0: the initial force evaluation is a convention of each code.
+      LAMMPS's set-up does not advance the springs and gives F_t = 0 where
+      -gamma_t v_t exceeds mu F_n with a zero spring; the engine's
+      (Simulation::evaluate_forces) does not advance them either but caps
+      F_t at mu F_n there; both leave the springs at zero. The difference
+      enters only the first half kick. It matters only with non-zero initial
+      velocities (--perturb); the forces at step 0 are never compared.
+      --match-start 1 (the default in 3D) removes it exactly: the engine
+      starts from v'(0) whose half-step velocities are those of its own law
+      with LAMMPS's convention (engine_start_matching_lammps; residual 0 to
+      4e-18); step-0 velocities are then not compared either. Why in 3D:
+      without it the first-kick offset (~5e-5, 2-9 eps) of a free rattler
+      became a collision a few steps early, 72 eps in v at N=200 (exit 1);
+      in 2D it stays within the tolerance (5 eps) and the default is the old
+      behaviour. --squeeze starts from rest instead (walls moved inward),
+      without this effect.
+
+Measured (this machine, 2026-12-21; differences in eps, i.e. the worst
+difference / tolerance times K = 10):
+  2D N=256 seed 1 (eps 2.4e-3): v 5.2, F_n 1.0 (1.65 with the old force
+      tolerance), F_t 0.6 (1.3), x 0.4, KE 0.3; with --match-start 1: v 1.1.
+  3D (dem prepare --dim 3 --t-start -5, --perturb 0.02, 4000 steps):
+      N=200 seed 1 (eps 7.0e-4): v 1.6, F_n 2.8, F_t 0.5, x 0.05, KE 0.006
+      N=200 seed 2 (eps 6.7e-4): v 1.7, F_n 3.4, F_t 1.2, x 0.04, KE 0.016
+      N=400 seed 1 (eps 5.8e-4): v 4.4, F_n 3.1 (10.0 with the old force
+          tolerance, see above), F_t 1.7, x 0.24, KE 0.007
+      contact status: 1-4 borderline mismatches in 16000-35000
+      contact-records, none real; check [1] (reference vs LAMMPS) at most
+      0.02 of its 1e-9 relative tolerance (v: 1.5e-13), and [2] engine =
+      reference to 6e-13 in v.
+      The reference alone, LAMMPS's law with one change at a time (N=200
+      seed 1): (a) v 2.4, F_n 2.9; (b) v 1.6, F_n 1.4; (e) 1e-8; (d) v 72.
+  Choice of K: the worst engine/LAMMPS difference is ~5 eps (2D, v, from (d));
+  K = 10 leaves a factor ~2 (3D: 2.3 at N=400, 3 to 6 at N=200). A deliberate error in one
+  code fails the check: 3D N=200, the engine with kt x 1.05: v 57 x the
+  tolerance, gamma_n x 1.05: v 14, mu x 1.05: v 36, gamma_t x 1.1: v 69
+  (2D: 5 % in gamma_n, kt or mu, 10 % in gamma_t, checked with the
+  reference). A real bug (a wrong sign, a missing factor 2, a missing term)
+  gives differences ~1 in these units.
 """
 
 from __future__ import annotations
@@ -268,6 +317,7 @@ def compare(p: L.Packing, A: list[dict], B: list[dict], names=("engine", "LAMMPS
     the steps in `skip_forces_at` (positions and velocities still are),
     velocities and kinetic energy not at those in `skip_velocities_at`."""
     mu = p.params["mu"]; kn = p.params["kn"]
+    gamma = max(p.params["gamma_n"], p.params["gamma_t"])
     bsteps = {r["step"]: r for r in B}
     pairs = [(a, bsteps[a["step"]]) for a in A if a["step"] in bsteps]
     if not pairs:
@@ -306,7 +356,10 @@ def compare(p: L.Packing, A: list[dict], B: list[dict], names=("engine", "LAMMPS
         dke = abs(kea - keb)
         if a["step"] in skip_velocities_at:
             dv = dke = 0.0
-        tol["f"] = tol_rel * fn_mean + 2 * kn * dx + 1e-12 * fn_mean
+        # the law difference, plus the stiffness and the damping times the
+        # trajectory difference found at this record: |d delta| <= 2 dx,
+        # |d v_n| <= 2 dv, |d v_t| <= 4 dv (dv covers r w too)
+        tol["f"] = tol_rel * fn_mean + 2 * kn * dx + 4 * gamma * dv + 1e-12 * fn_mean
         ca, cb = a["contacts"], b["contacts"]
         if a["step"] in skip_forces_at:
             ca = cb = {"i": np.zeros(0, int), "j": np.zeros(0, int), "normal_force": np.zeros(0),

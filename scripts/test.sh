@@ -8,3 +8,6 @@ bash tests/python/run.sh
 # Cross-code check against LAMMPS from the same packing (exits non-zero on
 # disagreement; installs Debian's lammps when missing).
 .venv-ros/bin/python scripts/crosscheck.py
+# The same in 3D (spheres, six walls; N = 200, ~40 s to prepare the packing,
+# ~20 s for the check on this machine).
+.venv-ros/bin/python scripts/crosscheck.py --dim 3
