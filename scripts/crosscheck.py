@@ -55,12 +55,12 @@ Tolerances (why): the engine and LAMMPS do not compute the same law exactly.
       linear_history) skips this when |xi.n| kt <= 1e-10 mu F_n, the engine
       (math.rs tangent_rotate) never does. Neither turns the spring with the
       pair's spin about n. Measured with the reference (LAMMPS's law, one rule
-      or the other, N=200 and N=400 3D packings): differences of 4e-13 in v,
-      1e-8 eps in every quantity -- rounding. For scale: projecting without
-      the rescaling changes ~1e-7 eps (the spring turns by ~1e-6 rad a step),
-      not turning the spring at all ~2.4 eps in v and 3.3 eps in F_n, as much
-      as (a): this check cannot tell a missing rotation from (a) and (b);
-      check [2] (engine = reference to 1e-6) can.
+      or the other, N=200 and N=400 3D packings): differences of 5e-13 in v,
+      at most 2e-7 eps in any quantity -- rounding. For scale: projecting
+      without the rescaling changes ~1e-7 eps (the spring turns by ~1e-6 rad
+      a step); not turning the spring at all 1.0-2.4 eps in v and 0.6-3.3 eps
+      in F_n, as much as (a): this check cannot tell a missing rotation from
+      (a) and (b); check [2] (engine = reference to 1e-6) can.
   Both (a) and (b) perturb the dynamics by a relative amount ~eps. The run is
   damped (gamma = 0.9 sqrt(kn m), ~0.6 of critical) and short (a few contact
   periods), so differences do not grow exponentially the way they would in a
@@ -119,10 +119,12 @@ difference / tolerance times K = 10):
       seed 1): (a) v 2.4, F_n 2.9; (b) v 1.6, F_n 1.4; (e) 1e-8; (d) v 72.
   Choice of K: the worst engine/LAMMPS difference is ~5 eps (2D, v, from (d));
   K = 10 leaves a factor ~2 (3D: 2.3 at N=400, 3 to 6 at N=200). A deliberate error in one
-  code fails the check: 3D N=200, the engine with kt x 1.05: v 57 x the
-  tolerance, gamma_n x 1.05: v 14, mu x 1.05: v 36, gamma_t x 1.1: v 69
-  (2D: 5 % in gamma_n, kt or mu, 10 % in gamma_t, checked with the
-  reference). A real bug (a wrong sign, a missing factor 2, a missing term)
+  code fails the check (exit 1): 3D N=200, the engine with kt x 1.05: v 57 x
+  the tolerance, x 3.3; gamma_n x 1.05: v 14, x 1.4; mu x 1.05: v 36;
+  gamma_t x 1.1: v 69 (2D: 5 % in gamma_n, kt or mu, 10 % in gamma_t,
+  checked with the reference). The velocities catch them: with the damping
+  term the force tolerance follows the trajectory difference (kt x 1.05:
+  F_n 0.16, F_t 0.19 of it). A real bug (a wrong sign, a missing factor 2, a missing term)
   gives differences ~1 in these units.
 """
 
