@@ -56,11 +56,16 @@ Tolerances (why): the engine and LAMMPS do not compute the same law exactly.
       (math.rs tangent_rotate) never does. Neither turns the spring with the
       pair's spin about n. Measured with the reference (LAMMPS's law, one rule
       or the other, N=200 and N=400 3D packings): differences of 5e-13 in v,
-      at most 2e-7 eps in any quantity -- rounding. For scale: projecting
-      without the rescaling changes ~1e-7 eps (the spring turns by ~1e-6 rad
-      a step); not turning the spring at all 1.0-2.4 eps in v and 0.6-3.3 eps
-      in F_n, as much as (a): this check cannot tell a missing rotation from
-      (a) and (b); check [2] (engine = reference to 1e-6) can.
+      at most 2e-7 eps in any quantity -- rounding. LAMMPS itself (N=200,
+      max|dv| of the reference against it): LAMMPS's rule 1.6e-13, the
+      engine's 3.9e-13, projection without the rescaling 1.4e-12, no turning
+      4.6e-5 -- so the rule read from LAMMPS's source is the one it runs, to
+      its threshold, although check [1]'s 1e-9 tolerance only excludes "no
+      turning". For scale: projecting without the rescaling changes ~1e-7 eps
+      (the spring turns by ~1e-6 rad a step); not turning the spring at all
+      1.0-2.4 eps in v and 0.6-3.3 eps in F_n, as much as (a): check [3]
+      cannot tell a missing rotation from (a) and (b); check [2] (engine =
+      reference to 1e-6) can.
   Both (a) and (b) perturb the dynamics by a relative amount ~eps. The run is
   damped (gamma = 0.9 sqrt(kn m), ~0.6 of critical) and short (a few contact
   periods), so differences do not grow exponentially the way they would in a
@@ -71,17 +76,22 @@ Tolerances (why): the engine and LAMMPS do not compute the same law exactly.
     positions    max|dx|   <= K eps max|x(t) - x(0)|  (+ 1e-9 r_min rounding)
     velocities   max|dv|   <= K eps max|v|          (dv, v: v and r w)
     KE           |dKE|     <= K eps max KE
-    forces       max|dF|   <= K eps <F_n> + 2 kn max|dx| + 4 gamma max|dv|
-                 at each record (the law difference ~eps F, plus the
-                 stiffness and the damping times the trajectory difference
-                 actually found -- itself bounded above: |d delta| <= 2|dx|,
-                 |d v_n| <= 2|dv|, |d v_t| <= 4|dv|; the tangential spring
+    forces       |dF_n|    <= K eps <F_n> + 2 kn max|dx| + gamma_n |dv_n|
+                 |dF_t|    <= K eps <F_n> + 2 kn max|dx| + gamma_t |dv_t|
+                 at each record and contact (the law difference ~eps F, plus
+                 the stiffness times the trajectory difference actually
+                 found -- itself bounded above; the tangential spring
                  integrates the relative displacement, so kt ~ kn times the
-                 same bound covers it; gamma = max(gamma_n, gamma_t). The
-                 damping term was missing until the 3D check: a contact that
-                 had just formed at N=400 (overlap 2e-6 of r_i + r_j) carried
-                 dF_n = gamma_n dv_n = 1.2e-4 against kn dx = 3e-5, at 0.995
-                 of the old tolerance)
+                 same bound covers it -- plus the damping times the
+                 difference of the contact's own rates v_n, v_t between the
+                 two records, LAMMPS's kinematics, full-step velocities).
+                 The damping term was missing until the 3D check: a contact
+                 that had just formed at N=400 (overlap 2e-6 of r_i + r_j)
+                 carried dF_n = gamma_n dv_n = 1.2e-4 against kn dx = 3e-5,
+                 at 0.995 of the old tolerance. It is per contact: a global
+                 gamma max|dv| grows with the trajectory difference that an
+                 error in gamma_n itself causes and let a 5 % error in
+                 gamma_n pass in 2D)
     contacts     a pair present in one code only, or with another status,
                  must be borderline: overlap or |F_t|/(mu F_n) - 1 within the
                  same tolerances; any other mismatch is a failure.
@@ -103,29 +113,43 @@ Tolerances (why): the engine and LAMMPS do not compute the same law exactly.
       without this effect.
 
 Measured (this machine, 2026-12-21; differences in eps, i.e. the worst
-difference / tolerance times K = 10):
-  2D N=256 seed 1 (eps 2.4e-3): v 5.2, F_n 1.0 (1.65 with the old force
-      tolerance), F_t 0.6 (1.3), x 0.4, KE 0.3; with --match-start 1: v 1.1.
+difference / tolerance times K = 10; force figures with the per-contact
+damping term):
+  2D N=256 seed 1 (eps 2.4e-3): v 5.2, F_n 1.3 (1.65 with the old force
+      tolerance), F_t 1.1 (1.3), x 0.4, KE 0.3; with --match-start 1: v 1.1.
   3D (dem prepare --dim 3 --t-start -5, --perturb 0.02, 4000 steps):
-      N=200 seed 1 (eps 7.0e-4): v 1.6, F_n 2.8, F_t 0.5, x 0.05, KE 0.006
-      N=200 seed 2 (eps 6.7e-4): v 1.7, F_n 3.4, F_t 1.2, x 0.04, KE 0.016
-      N=400 seed 1 (eps 5.8e-4): v 4.4, F_n 3.1 (10.0 with the old force
-          tolerance, see above), F_t 1.7, x 0.24, KE 0.007
-      contact status: 1-4 borderline mismatches in 16000-35000
+      N=200 seed 1 (eps 7.0e-4): v 1.6, F_n 3.5, F_t 0.6, x 0.05, KE 0.006
+      N=200 seed 2 (eps 6.7e-4): v 1.7, F_n 4.2, F_t 1.8, x 0.04, KE 0.016
+      N=400 seed 1 (eps 5.8e-4): v 4.4, F_n 5.1 (10.0 with the old force
+          tolerance, see above), F_t 3.6, x 0.24, KE 0.007
+      N=400 seed 2 (eps 5.1e-4): v 7.1, F_n 6.8, F_t 1.4, x 2.0, KE 0.02
+      --self-test --dim 3 (fcc stand-in, N=200, the reference as engine):
+          v 0.7, F_n 2.4, F_t 1.0
+      contact status: 1-10 borderline mismatches in 16000-35000
       contact-records, none real; check [1] (reference vs LAMMPS) at most
       0.02 of its 1e-9 relative tolerance (v: 1.5e-13), and [2] engine =
       reference to 6e-13 in v.
-      The reference alone, LAMMPS's law with one change at a time (N=200
-      seed 1): (a) v 2.4, F_n 2.9; (b) v 1.6, F_n 1.4; (e) 1e-8; (d) v 72.
-  Choice of K: the worst engine/LAMMPS difference is ~5 eps (2D, v, from (d));
-  K = 10 leaves a factor ~2 (3D: 2.3 at N=400, 3 to 6 at N=200). A deliberate error in one
-  code fails the check (exit 1): 3D N=200, the engine with kt x 1.05: v 57 x
-  the tolerance, x 3.3; gamma_n x 1.05: v 14, x 1.4; mu x 1.05: v 36;
-  gamma_t x 1.1: v 69 (2D: 5 % in gamma_n, kt or mu, 10 % in gamma_t,
-  checked with the reference). The velocities catch them: with the damping
-  term the force tolerance follows the trajectory difference (kt x 1.05:
-  F_n 0.16, F_t 0.19 of it). A real bug (a wrong sign, a missing factor 2, a missing term)
-  gives differences ~1 in these units.
+      The reference alone, LAMMPS's law with one change at a time: N=200
+      seed 1: (a) v 2.4, F_n 2.9; (b) v 1.6, F_n 1.4; (e) 1e-8; (d) v 72.
+      N=400 seed 2: (a) v 1.1; (b) v 0.4; (a) and (b) together v 7.1 at
+      step 300 -- the engine/LAMMPS figure, from a jump where a contact
+      changes status a step apart (the reference reproduces it, so it is
+      the law, not the engine).
+  Choice of K: the worst engine/LAMMPS difference is ~7 eps (3D N=400 seed
+  2, v; 2D: 5 eps, from (d)); K = 10 leaves a factor 1.4 there, 2-6 in the
+  other runs. The default runs (2D N=256, 3D N=200, seed 1) are
+  deterministic, so CI does not see the spread. A deliberate error in one
+  code fails the check (exit 1): 3D N=200 seed 1, the engine with kt x 1.05:
+  v 57 x the tolerance, x 3.3; gamma_n x 1.05: v 14, x 1.4; mu x 1.05: v 36;
+  gamma_t x 1.1: v 69. 2D N=256 (engine): kt x 1.05: v 1.6; mu x 1.05:
+  v 2.7; gamma_t x 1.1: v 8.2; but gamma_n x 1.05 PASSES (v 0.78, F_n 0.43;
+  0.49 with the old tolerance): the earlier claim that K = 10 fails a 5 %
+  gamma_n error held for the reference against LAMMPS, not for the engine,
+  whose (d) difference already uses half of the velocity tolerance; with
+  --match-start 1 it fails, just (v 1.0). The
+  velocities catch the errors; forces stay below their tolerance (0.3-0.8),
+  which follows the trajectory difference. A real bug (a wrong sign, a
+  missing factor 2, a missing term) gives differences ~1 in these units.
 """
 
 from __future__ import annotations
@@ -302,6 +326,21 @@ def kinetic_energy(p: L.Packing, rec: dict) -> float:
                  + 0.5 * (p.inertia * w2).sum())
 
 
+def contact_rates(p: L.Packing, rec: dict, i, j):
+    """Normal rate v_n and tangential rate v_t (2D: along t = (-n_y, n_x); 3D:
+    the vector) of pairs i, j in a record, LAMMPS's kinematics (no overlap
+    factor), with the record's (full-step) velocities."""
+    x, v, w, r = rec["position"], rec["velocity"], rec["angular_velocity"], p.radius
+    d = x[i] - x[j]
+    n = d / np.linalg.norm(d, axis=1)[:, None]
+    vr = v[i] - v[j]
+    vn = (vr * n).sum(1)
+    if p.dim == 2:
+        return vn, -n[:, 1] * vr[:, 0] + n[:, 0] * vr[:, 1] - r[i] * w[i] - r[j] * w[j]
+    wr = r[i][:, None] * w[i] + r[j][:, None] * w[j]
+    return vn, vr - n * vn[:, None] - np.cross(wr, n)
+
+
 def tmag(ft):
     """|F_t|: the component's magnitude in 2D, the vector's norm in 3D."""
     return np.abs(ft) if ft.ndim == 1 else np.linalg.norm(ft, axis=1)
@@ -319,7 +358,6 @@ def compare(p: L.Packing, A: list[dict], B: list[dict], names=("engine", "LAMMPS
     the steps in `skip_forces_at` (positions and velocities still are),
     velocities and kinetic energy not at those in `skip_velocities_at`."""
     mu = p.params["mu"]; kn = p.params["kn"]
-    gamma = max(p.params["gamma_n"], p.params["gamma_t"])
     bsteps = {r["step"]: r for r in B}
     pairs = [(a, bsteps[a["step"]]) for a in A if a["step"] in bsteps]
     if not pairs:
@@ -358,10 +396,10 @@ def compare(p: L.Packing, A: list[dict], B: list[dict], names=("engine", "LAMMPS
         dke = abs(kea - keb)
         if a["step"] in skip_velocities_at:
             dv = dke = 0.0
-        # the law difference, plus the stiffness and the damping times the
-        # trajectory difference found at this record: |d delta| <= 2 dx,
-        # |d v_n| <= 2 dv, |d v_t| <= 4 dv (dv covers r w too)
-        tol["f"] = tol_rel * fn_mean + 2 * kn * dx + 4 * gamma * dv + 1e-12 * fn_mean
+        # the law difference, plus the stiffness times the trajectory
+        # difference found at this record (|d delta| <= 2 dx); per contact
+        # below, the damping times its own difference of v_n, v_t
+        tol["f"] = tol_rel * fn_mean + 2 * kn * dx + 1e-12 * fn_mean
         ca, cb = a["contacts"], b["contacts"]
         if a["step"] in skip_forces_at:
             ca = cb = {"i": np.zeros(0, int), "j": np.zeros(0, int), "normal_force": np.zeros(0),
@@ -380,6 +418,18 @@ def compare(p: L.Packing, A: list[dict], B: list[dict], names=("engine", "LAMMPS
                 unc = unc + cc["ft_uncertainty"][ii]
         dft_eff = np.maximum(0.0, dft - unc)
         n_unc += int((unc > 0).sum())
+        # damping: F_n and F_t move with gamma times the contact's own rates,
+        # which the trajectory difference changes
+        if common:
+            ci = np.array([c[0] for c in common], int); cj = np.array([c[1] for c in common], int)
+            vna, vta = contact_rates(p, a, ci, cj)
+            vnb, vtb = contact_rates(p, b, ci, cj)
+            damp_n = p.params["gamma_n"] * np.abs(vna - vnb)
+            damp_t = p.params["gamma_t"] * tmag(vta - vtb)
+        else:
+            damp_n = damp_t = np.zeros(0)
+        tol_fn = tol["f"] + damp_n
+        tol_ft = tol["f"] + damp_t
         # status: closed / sliding among the common pairs, open for the others
         sa = status(ca["normal_force"][ia], ca["tangential_force"][ia], mu) if common else []
         sb = status(cb["normal_force"][ib], cb["tangential_force"][ib], mu) if common else []
@@ -390,7 +440,7 @@ def compare(p: L.Packing, A: list[dict], B: list[dict], names=("engine", "LAMMPS
                 fa = ca["normal_force"][ia[k]]; fb_ = cb["normal_force"][ib[k]]
                 gap = max(abs(float(tmag(ca["tangential_force"][ia[k]][None])[0]) - mu * fa),
                           abs(float(tmag(cb["tangential_force"][ib[k]][None])[0]) - mu * fb_))
-                if gap <= tol["f"] + unc[k]:
+                if gap <= tol["f"] + damp_t[k] + mu * damp_n[k] + unc[k]:
                     borderline += 1
                 else:
                     bad_status += 1
@@ -413,8 +463,8 @@ def compare(p: L.Packing, A: list[dict], B: list[dict], names=("engine", "LAMMPS
         rows.append(row)
         worst["x"] = max(worst["x"], dx / tol["x"]); worst["v"] = max(worst["v"], dv / tol["v"])
         worst["ke"] = max(worst["ke"], dke / tol["ke"])
-        worst["fn"] = max(worst["fn"], (float(dfn.max()) if len(dfn) else 0.0) / tol["f"])
-        worst["ft"] = max(worst["ft"], (float(dft_eff.max()) if len(dft) else 0.0) / tol["f"])
+        worst["fn"] = max(worst["fn"], float((dfn / tol_fn).max()) if len(dfn) else 0.0)
+        worst["ft"] = max(worst["ft"], float((dft_eff / tol_ft).max()) if len(dft) else 0.0)
     ok = all(v <= 1.0 for v in worst.values()) and bad_status == 0
     if verbose:
         print(f"\n=== {names[0]} vs {names[1]}: {len(pairs)} common records, steps "
@@ -436,6 +486,24 @@ def compare(p: L.Packing, A: list[dict], B: list[dict], names=("engine", "LAMMPS
               f"{bad_status} real mismatches")
         print(f"  => {'AGREE' if ok else 'DISAGREE'}")
     return dict(ok=ok, worst=worst, eps=eps, rows=rows, bad_status=bad_status, borderline=borderline)
+
+
+def lammps_records(p: L.Packing, steps: int, every: int, workdir: str) -> list[dict]:
+    """Run in.crosscheck.lmp and return its records with the contact forces
+    converted to the half step (lammps_forces_at_half_step)."""
+    lam = L.lammps_crosscheck_run(p, steps, every, workdir)
+    atoms = L.read_dump(os.path.join(workdir, "atoms.dump"))
+    for rec, (_, at) in zip(lam, atoms):
+        # total force and torque of the step's force evaluation, for the conversion
+        if p.dim == 2:
+            rec["force"] = np.stack([at["fx"], at["fy"]], 1)
+            rec["torque"] = at["tqz"].copy()
+        else:
+            rec["force"] = np.stack([at["fx"], at["fy"], at["fz"]], 1)
+            rec["torque"] = np.stack([at["tqx"], at["tqy"], at["tqz"]], 1)
+        if rec["step"] > 0:   # step 0: the set-up evaluation used v(0) itself
+            lammps_forces_at_half_step(p, rec)
+    return lam
 
 
 # ---------------------------------------------------------------------------
@@ -648,19 +716,8 @@ def main():
 
     # --- LAMMPS
     lam_dir = os.path.join(a.workdir, "lammps" if dim == 2 else "lammps3d")
-    lam = L.lammps_crosscheck_run(p, a.steps, a.every, lam_dir)
+    lam = lammps_records(p, a.steps, a.every, lam_dir)
     ref_lmp = reference_records(p, a.steps, a.every, overlap_factor=False, lever="contact")
-    atoms = L.read_dump(os.path.join(lam_dir, "atoms.dump"))
-    for rec, (_, at) in zip(lam, atoms):
-        # total force and torque of the step's force evaluation, for the conversion
-        if dim == 2:
-            rec["force"] = np.stack([at["fx"], at["fy"]], 1)
-            rec["torque"] = at["tqz"].copy()
-        else:
-            rec["force"] = np.stack([at["fx"], at["fy"], at["fz"]], 1)
-            rec["torque"] = np.stack([at["tqx"], at["tqy"], at["tqz"]], 1)
-        if rec["step"] > 0:   # step 0: the set-up evaluation used v(0) itself
-            lammps_forces_at_half_step(p, rec)
     print("\n[1] LAMMPS set-up check: LAMMPS vs the numpy reference with LAMMPS's kinematics "
           "(must agree to rounding)")
     chk = compare(p, ref_lmp, lam, names=("reference(LAMMPS law)", "LAMMPS"), k_tol=1.0, eps=1e-9)
