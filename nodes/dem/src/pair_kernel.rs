@@ -1,17 +1,21 @@
-//! The 2D pair-force kernel of the linear spring-dashpot law, the hot loop
-//! of a step: a portable scalar version, and AVX-512 (8 lanes) and AVX2
-//! (4 lanes) versions that give the same bits.
+//! The pair-force kernel of the linear spring-dashpot law, the hot loop of
+//! a step: a portable scalar version per dimension, an AVX2 version (4
+//! lanes) with one driver for both dimensions, and in 2D an AVX-512 one (8
+//! lanes); all give the same bits.
 //!
-//! Same bits because both do the same IEEE operations (+, -, *, /, sqrt,
+//! Same bits because all do the same IEEE operations (+, -, *, /, sqrt,
 //! all correctly rounded) in the same order on each pair, with no fused
 //! multiply-add, and every decision (touching, sliding, the clamp of F_n at
-//! zero) is the same comparison in both. The generic path of
-//! `Simulation::pair_forces` serves every other law, and 3D.
-#![cfg(feature = "dim2")]
+//! zero, the turn of the 3D spring) is the same comparison in all. In 3D
+//! that order is the generic path's (`Simulation::generic_pair_forces` with
+//! `LinearSpringDashpot::pair_force`, divisions by kt included), so a 3D run
+//! keeps its bits whichever path it takes; the 2D kernel has its own order
+//! (one division per pair), within rounding of the generic path. The
+//! generic path serves every other law.
 
 use crate::contact_law::{ContactStatus, LinearSpringDashpot, SLIDING_TOLERANCE};
 use crate::contacts::{PairLoad, Transitions};
-use crate::math::Vector;
+use crate::math::{AngVector, Tangent, Vector};
 
 /// The law's coefficients with the step's `mu` and `dt`.
 #[derive(Clone, Copy, Debug)]
@@ -22,6 +26,8 @@ pub(crate) struct Coefficients {
     gamma_t: f64,
     mu: f64,
     dt: f64,
+    /// 2D shortens a sliding spring with `* (1/kt)`; 3D divides by kt as the law does.
+    #[cfg(feature = "dim2")]
     inv_kt: f64,
     /// `1 - SLIDING_TOLERANCE`: the trial force slides at `|F_t|^2 >= cap^2` times this.
     slide: f64,
@@ -36,6 +42,7 @@ impl Coefficients {
             gamma_t: law.gamma_t,
             mu,
             dt,
+            #[cfg(feature = "dim2")]
             inv_kt: 1.0 / law.kt,
             slide: 1.0 - SLIDING_TOLERANCE,
         }
@@ -47,14 +54,14 @@ impl Coefficients {
 pub(crate) struct Grains<'a> {
     pub position: &'a [Vector],
     pub velocity: &'a [Vector],
-    pub omega: &'a [f64],
+    pub omega: &'a [AngVector],
     pub radius: &'a [f64],
 }
 
 /// One thread's range of pairs: indices and the per-pair history and output.
 pub(crate) struct Pairs<'a> {
     pub pairs: &'a [[u32; 2]],
-    pub spring: &'a mut [f64],
+    pub spring: &'a mut [Tangent],
     pub status: &'a mut [ContactStatus],
     pub load: &'a mut [PairLoad],
 }
@@ -72,6 +79,7 @@ pub(crate) fn avx2_available() -> bool {
 }
 
 /// Whether this CPU runs the AVX-512 kernel (checked once, then cached by std).
+#[cfg(feature = "dim2")]
 pub(crate) fn simd_available() -> bool {
     #[cfg(target_arch = "x86_64")]
     {
@@ -86,9 +94,9 @@ pub(crate) fn simd_available() -> bool {
     }
 }
 
-/// Forces of the pairs `p`, with the AVX-512 kernel when `simd` and the
-/// CPU has it, else the AVX2 one when it has that, else the scalar one;
-/// transitions are added to `tr`.
+/// Forces of the pairs `p`, with the widest SIMD kernel the CPU has when
+/// `simd` (AVX-512, 2D only, or AVX2), else the scalar one; transitions are
+/// added to `tr`.
 pub(crate) fn pair_forces(c: &Coefficients, g: Grains, p: Pairs, tr: &mut Transitions, simd: bool) {
     let n = p.pairs.len();
     assert!(p.spring.len() == n && p.status.len() == n && p.load.len() == n);
@@ -96,14 +104,8 @@ pub(crate) fn pair_forces(c: &Coefficients, g: Grains, p: Pairs, tr: &mut Transi
     assert!(g.position.len() == ng && g.velocity.len() == ng && g.omega.len() == ng);
     let mut done = 0;
     #[cfg(target_arch = "x86_64")]
-    if simd && ng > 0 && ng < (i32::MAX / 2) as usize && simd_available() {
-        // SAFETY: the CPU has the features (checked above); slice lengths are
-        // checked above and indices are clamped inside.
-        done = unsafe { avx512::pair_forces(c, &g, p.pairs, p.spring, p.status, p.load, tr) };
-    } else if simd && ng > 0 && avx2_available() {
-        // SAFETY: the CPU has AVX2 (checked above); slice lengths are checked
-        // above and indices are clamped inside.
-        done = unsafe { avx2::pair_forces(c, &g, p.pairs, p.spring, p.status, p.load, tr) };
+    if simd && ng > 0 {
+        done = simd_pair_forces(c, &g, p.pairs, p.spring, p.status, p.load, tr);
     }
     #[cfg(not(target_arch = "x86_64"))]
     let _ = simd;
@@ -128,8 +130,70 @@ pub(crate) fn pair_forces(c: &Coefficients, g: Grains, p: Pairs, tr: &mut Transi
     }
 }
 
-/// The scalar kernel for one pair: the reference the SIMD one follows
+/// The leading pairs done by a SIMD kernel (the caller does the rest):
+/// AVX-512 where the CPU has it, else AVX2. Slice lengths as checked by
+/// [`pair_forces`], at least one grain.
+#[cfg(all(target_arch = "x86_64", feature = "dim2"))]
+fn simd_pair_forces(
+    c: &Coefficients,
+    g: &Grains,
+    pairs: &[[u32; 2]],
+    spring: &mut [Tangent],
+    status: &mut [ContactStatus],
+    load: &mut [PairLoad],
+    tr: &mut Transitions,
+) -> usize {
+    if g.radius.len() < (i32::MAX / 2) as usize && simd_available() {
+        // SAFETY: the CPU has the features (checked above); slice lengths are
+        // checked by the caller and indices are clamped inside.
+        unsafe { avx512::pair_forces(c, g, pairs, spring, status, load, tr) }
+    } else if avx2_available() {
+        // SAFETY: the CPU has AVX2 (checked above); as above.
+        unsafe { avx2::pair_forces(c, g, pairs, spring, status, load, tr) }
+    } else {
+        0
+    }
+}
+
+/// The leading pairs done by the AVX2 kernel where the CPU has it (the
+/// caller does the rest). Slice lengths as checked by [`pair_forces`], at
+/// least one grain.
+#[cfg(all(target_arch = "x86_64", feature = "dim3"))]
+fn simd_pair_forces(
+    c: &Coefficients,
+    g: &Grains,
+    pairs: &[[u32; 2]],
+    spring: &mut [Tangent],
+    status: &mut [ContactStatus],
+    load: &mut [PairLoad],
+    tr: &mut Transitions,
+) -> usize {
+    if avx2_available() {
+        // SAFETY: the CPU has AVX2 (checked above); slice lengths are checked
+        // by the caller and indices are clamped inside.
+        unsafe { avx2::pair_forces(c, g, pairs, spring, status, load, tr) }
+    } else {
+        0
+    }
+}
+
+/// The law's decision on a trial tangential force of squared norm `trial2`
+/// at the cap `cap = mu F_n`: whether it slides, and the contact's status
+/// (sliding also when both are zero: a contact without force is at its cap).
+#[inline(always)]
+fn decide(c: &Coefficients, trial2: f64, cap: f64) -> (bool, ContactStatus) {
+    let sliding = trial2 >= cap * cap * c.slide && trial2 > 0.0;
+    let status = if sliding || (trial2 == 0.0 && cap == 0.0) {
+        ContactStatus::Sliding
+    } else {
+        ContactStatus::Closed
+    };
+    (sliding, status)
+}
+
+/// The scalar kernel for one pair: the reference the SIMD ones follow
 /// operation by operation.
+#[cfg(feature = "dim2")]
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn one_pair(
@@ -179,7 +243,7 @@ fn one_pair(
     let trial = -(s * c.kt + rate * c.gamma_t);
     let trial2 = trial * trial;
     let cap = c.mu * normal;
-    let sliding = trial2 >= cap * cap * c.slide && trial2 > 0.0;
+    let (sliding, new) = decide(c, trial2, cap);
     let ft = if sliding {
         // In 2D F_t is a component: capped, it is mu F_n with its sign.
         let ft = cap.copysign(trial);
@@ -187,11 +251,6 @@ fn one_pair(
         ft
     } else {
         trial
-    };
-    let new = if sliding || (trial2 == 0.0 && cap == 0.0) {
-        ContactStatus::Sliding
-    } else {
-        ContactStatus::Closed
     };
     tr.record(old, new);
     *status = new;
@@ -203,6 +262,75 @@ fn one_pair(
     };
 }
 
+/// The scalar kernel for one pair: the generic path's kinematics and
+/// [`LinearSpringDashpot::pair_force`] with the same operations in the
+/// same order (nalgebra's: a dot product is `(x x' + y y') + z z'`), as the
+/// AVX2 kernel does them lane by lane.
+#[cfg(feature = "dim3")]
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn one_pair(
+    c: &Coefficients,
+    xi: Vector,
+    xj: Vector,
+    vi: Vector,
+    vj: Vector,
+    wi: AngVector,
+    wj: AngVector,
+    ri: f64,
+    rj: f64,
+    spring: &mut Tangent,
+    status: &mut ContactStatus,
+    load: &mut PairLoad,
+    tr: &mut Transitions,
+) {
+    let d = xi - xj;
+    let d2 = d.norm_squared();
+    let rsum = ri + rj;
+    let old = *status;
+    // (NaN counts as touching, as in the generic path.)
+    if d2 >= rsum * rsum {
+        tr.record(old, ContactStatus::Open);
+        *status = ContactStatus::Open;
+        *spring = Tangent::zeros();
+        *load = PairLoad::default();
+        return;
+    }
+    let dist = d2.sqrt();
+    let n = d * (1.0 / dist);
+    let overlap = dist - rsum;
+    let v = vi - vj;
+    let overlap_rate = v.dot(&n);
+    let spin = wi * ri + wj * rj;
+    // [2.4]: the tangential part of v, times 1 + D_n/(r_i + r_j), less spin x n.
+    let rate = (v - n * overlap_rate) * (1.0 + overlap / rsum) - spin.cross(&n);
+    let fn_trial = c.neg_kn * overlap - c.gamma_n * overlap_rate;
+    // `f64::max(fn_trial, 0.0)` as the law compiles it (maxsd): NaN and -0 give +0.
+    let normal = if fn_trial > 0.0 { fn_trial } else { 0.0 };
+    let mut s = crate::math::tangent_rotate(*spring, &n) + rate * c.dt;
+    let damp = rate * c.gamma_t;
+    let trial = -(s * c.kt + damp);
+    let trial2 = trial.norm_squared();
+    let cap = c.mu * normal;
+    let (sliding, new) = decide(c, trial2, cap);
+    let ft = if sliding {
+        let ft = trial * (cap / trial2.sqrt());
+        s = -(ft + damp) / c.kt;
+        ft
+    } else {
+        trial
+    };
+    tr.record(old, new);
+    *status = new;
+    *spring = s;
+    *load = PairLoad {
+        force: n * normal + ft,
+        moment: n.cross(&ft),
+        normal_force: normal,
+    };
+}
+
+#[cfg(feature = "dim2")]
 #[cfg(target_arch = "x86_64")]
 mod avx512 {
     use super::{Coefficients, Grains};
@@ -379,14 +507,16 @@ mod avx512 {
     }
 }
 
+/// The AVX2 kernel: one driver (batches, status codes, transitions) over a
+/// lane-wise geometry pass and force pass per dimension.
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
     use super::{Coefficients, Grains};
     use crate::contact_law::ContactStatus;
     use crate::contacts::{PairLoad, Transitions};
+    use crate::math::Tangent;
     use std::arch::x86_64::*;
 
-    const _: () = assert!(std::mem::size_of::<PairLoad>() == 32);
     const _: () = assert!(std::mem::size_of::<ContactStatus>() == 1);
 
     /// Byte `l` set to 1 for each bit `l` of a 4-lane mask: the status
@@ -415,21 +545,7 @@ mod avx2 {
         }
     }
 
-    /// `a_i - a_j` for the (x, y) of 4 pairs, as x and y vectors of 4 lanes.
-    #[inline(always)]
-    unsafe fn differences(base: *const f64, i: [usize; 4], j: [usize; 4]) -> (__m256d, __m256d) {
-        let d = |l: usize| {
-            _mm_sub_pd(
-                _mm_loadu_pd(base.add(2 * i[l])),
-                _mm_loadu_pd(base.add(2 * j[l])),
-            )
-        };
-        // a = (d0, d2), b = (d1, d3) as 128-bit halves; unpack per half.
-        let a = _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(d(0)), d(2));
-        let b = _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(d(1)), d(3));
-        (_mm256_unpacklo_pd(a, b), _mm256_unpackhi_pd(a, b))
-    }
-
+    /// `base[i[l]]` in lane `l`.
     #[inline(always)]
     unsafe fn lanes(base: *const f64, i: [usize; 4]) -> __m256d {
         _mm256_set_pd(
@@ -440,25 +556,6 @@ mod avx2 {
         )
     }
 
-    /// Geometry of a group of 4 pairs, from the first pass of a batch.
-    #[derive(Clone, Copy)]
-    struct Geometry {
-        nx: __m256d,
-        ny: __m256d,
-        overlap: __m256d,
-        /// |d|^2 q = |d|/(r_i + r_j), the overlap factor of [2.4].
-        d2q: __m256d,
-        ri: __m256d,
-        rj: __m256d,
-        touching: __m256d,
-    }
-
-    /// Groups of 4 pairs per batch: the first pass (positions, the square
-    /// root and the division) runs over the whole batch before the second
-    /// (velocities, springs, forces), so that the long latency of the
-    /// divider is overlapped between independent groups.
-    const BATCH: usize = 32;
-
     /// The grain indices of the 4 pairs from `p`, clamped to `last`.
     #[inline(always)]
     unsafe fn indices(p: *const [u32; 2], last: usize) -> ([usize; 4], [usize; 4]) {
@@ -466,6 +563,91 @@ mod avx2 {
         let j = std::array::from_fn(|l| ((*p.add(l))[1] as usize).min(last));
         (i, j)
     }
+
+    /// The coefficients in every lane.
+    #[derive(Clone, Copy)]
+    struct Splat {
+        zero: __m256d,
+        one: __m256d,
+        sign: __m256d,
+        neg_kn: __m256d,
+        kt: __m256d,
+        #[cfg(feature = "dim2")]
+        inv_kt: __m256d,
+        gamma_n: __m256d,
+        gamma_t: __m256d,
+        mu: __m256d,
+        dt: __m256d,
+        slide: __m256d,
+    }
+
+    impl Splat {
+        #[inline(always)]
+        unsafe fn new(c: &Coefficients) -> Self {
+            Splat {
+                zero: _mm256_setzero_pd(),
+                one: _mm256_set1_pd(1.0),
+                sign: _mm256_set1_pd(-0.0),
+                neg_kn: _mm256_set1_pd(c.neg_kn),
+                kt: _mm256_set1_pd(c.kt),
+                #[cfg(feature = "dim2")]
+                inv_kt: _mm256_set1_pd(c.inv_kt),
+                gamma_n: _mm256_set1_pd(c.gamma_n),
+                gamma_t: _mm256_set1_pd(c.gamma_t),
+                mu: _mm256_set1_pd(c.mu),
+                dt: _mm256_set1_pd(c.dt),
+                slide: _mm256_set1_pd(c.slide),
+            }
+        }
+
+        /// -a (exact).
+        #[inline(always)]
+        unsafe fn neg(&self, a: __m256d) -> __m256d {
+            _mm256_xor_pd(a, self.sign)
+        }
+
+        /// F_n = `fn_trial` where positive, else +0 (NaN too): as `one_pair`.
+        #[inline(always)]
+        unsafe fn clamp(&self, fn_trial: __m256d) -> __m256d {
+            _mm256_and_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(fn_trial, self.zero), fn_trial)
+        }
+
+        /// `super::decide` on the lanes: the sliding lanes as a mask (only
+        /// touching ones), and the status codes of the 4 pairs, Closed = 1
+        /// where touching, Sliding = 2 where also sliding or idle.
+        #[inline(always)]
+        unsafe fn decide(
+            &self,
+            trial2: __m256d,
+            cap: __m256d,
+            touching: __m256d,
+        ) -> (__m256d, u32) {
+            let sliding = _mm256_and_pd(
+                _mm256_and_pd(
+                    _mm256_cmp_pd::<_CMP_GE_OQ>(
+                        trial2,
+                        _mm256_mul_pd(_mm256_mul_pd(cap, cap), self.slide),
+                    ),
+                    _mm256_cmp_pd::<_CMP_GT_OQ>(trial2, self.zero),
+                ),
+                touching,
+            );
+            let idle = _mm256_movemask_pd(_mm256_and_pd(
+                _mm256_cmp_pd::<_CMP_EQ_OQ>(trial2, self.zero),
+                _mm256_cmp_pd::<_CMP_EQ_OQ>(cap, self.zero),
+            )) as usize;
+            let touching = _mm256_movemask_pd(touching) as usize;
+            let slides = _mm256_movemask_pd(sliding) as usize;
+            let codes = SPREAD[touching] + SPREAD[(slides | idle) & touching];
+            (sliding, codes)
+        }
+    }
+
+    /// Groups of 4 pairs per batch: the first pass (positions, the square
+    /// root and the divisions) runs over the whole batch before the second
+    /// (velocities, springs, forces), so that the long latency of the
+    /// divider is overlapped between independent groups.
+    const BATCH: usize = 32;
 
     /// Pairs in groups of 4 lanes; returns how many were done (a multiple
     /// of 4), the caller does the rest. The same operations, in the same
@@ -479,37 +661,15 @@ mod avx2 {
         c: &Coefficients,
         g: &Grains,
         pairs: &[[u32; 2]],
-        spring: &mut [f64],
+        spring: &mut [Tangent],
         status: &mut [ContactStatus],
         load: &mut [PairLoad],
         tr: &mut Transitions,
     ) -> usize {
         let n = pairs.len() / 4 * 4;
         let last = g.radius.len() - 1;
-        let pos = g.position.as_ptr() as *const f64;
-        let vel = g.velocity.as_ptr() as *const f64;
-        let (omega, radius) = (g.omega.as_ptr(), g.radius.as_ptr());
-        let zero = _mm256_setzero_pd();
-        let one = _mm256_set1_pd(1.0);
-        let sign = _mm256_set1_pd(-0.0);
-        let neg_kn = _mm256_set1_pd(c.neg_kn);
-        let kt = _mm256_set1_pd(c.kt);
-        let inv_kt = _mm256_set1_pd(c.inv_kt);
-        let gamma_n = _mm256_set1_pd(c.gamma_n);
-        let gamma_t = _mm256_set1_pd(c.gamma_t);
-        let mu = _mm256_set1_pd(c.mu);
-        let dt = _mm256_set1_pd(c.dt);
-        let slide = _mm256_set1_pd(c.slide);
-        let neg = |a: __m256d| _mm256_xor_pd(a, sign);
-        let mut geometry = [Geometry {
-            nx: zero,
-            ny: zero,
-            overlap: zero,
-            d2q: zero,
-            ri: zero,
-            rj: zero,
-            touching: zero,
-        }; BATCH];
+        let k = Splat::new(c);
+        let mut geometry = [Geometry::zero(&k); BATCH];
         let mut k0 = 0;
         while k0 < n {
             let groups = ((n - k0) / 4).min(BATCH);
@@ -517,88 +677,18 @@ mod avx2 {
             // per-pair slice; grain indices are clamped to the grain slices.
             for (b, geo) in geometry[..groups].iter_mut().enumerate() {
                 let (i, j) = indices(pairs.as_ptr().add(k0 + 4 * b), last);
-                let (dx, dy) = differences(pos, i, j);
-                let ri = lanes(radius, i);
-                let rj = lanes(radius, j);
-                let d2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
-                let rsum = _mm256_add_pd(ri, rj);
-                let touching = _mm256_cmp_pd::<_CMP_LT_OQ>(d2, _mm256_mul_pd(rsum, rsum));
-                let dist = _mm256_sqrt_pd(d2);
-                let q = _mm256_div_pd(one, _mm256_mul_pd(dist, rsum));
-                let inv = _mm256_mul_pd(q, rsum);
-                *geo = Geometry {
-                    nx: _mm256_mul_pd(dx, inv),
-                    ny: _mm256_mul_pd(dy, inv),
-                    overlap: _mm256_sub_pd(dist, rsum),
-                    d2q: _mm256_mul_pd(d2, q),
-                    ri,
-                    rj,
-                    touching,
-                };
+                *geo = Geometry::new(&k, g, i, j);
             }
             for (b, geo) in geometry[..groups].iter().enumerate() {
-                let k = k0 + 4 * b;
-                let touching_v = geo.touching;
-                let touching = _mm256_movemask_pd(touching_v) as usize;
-                let old = (status.as_ptr().add(k) as *const u32).read_unaligned();
-                let mut new = 0u32;
-                let (mut fx, mut fy, mut ft, mut normal, mut s) = (zero, zero, zero, zero, zero);
-                if touching != 0 {
-                    let (nx, ny) = (geo.nx, geo.ny);
-                    let (i, j) = indices(pairs.as_ptr().add(k), last);
-                    let (vx, vy) = differences(vel, i, j);
-                    let wi = lanes(omega, i);
-                    let wj = lanes(omega, j);
-                    let overlap_rate = _mm256_add_pd(_mm256_mul_pd(vx, nx), _mm256_mul_pd(vy, ny));
-                    let spin = _mm256_add_pd(_mm256_mul_pd(wi, geo.ri), _mm256_mul_pd(wj, geo.rj));
-                    let tof = _mm256_sub_pd(_mm256_mul_pd(nx, vy), _mm256_mul_pd(ny, vx));
-                    let rate = _mm256_sub_pd(_mm256_mul_pd(tof, geo.d2q), spin);
-                    let fn_trial = _mm256_sub_pd(
-                        _mm256_mul_pd(neg_kn, geo.overlap),
-                        _mm256_mul_pd(gamma_n, overlap_rate),
-                    );
-                    normal = _mm256_and_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(fn_trial, zero), fn_trial);
-                    s = _mm256_add_pd(
-                        _mm256_loadu_pd(spring.as_ptr().add(k)),
-                        _mm256_mul_pd(rate, dt),
-                    );
-                    let damp = _mm256_mul_pd(rate, gamma_t);
-                    let trial = neg(_mm256_add_pd(_mm256_mul_pd(s, kt), damp));
-                    let trial2 = _mm256_mul_pd(trial, trial);
-                    let cap = _mm256_mul_pd(mu, normal);
-                    let sliding_v = _mm256_and_pd(
-                        _mm256_and_pd(
-                            _mm256_cmp_pd::<_CMP_GE_OQ>(
-                                trial2,
-                                _mm256_mul_pd(_mm256_mul_pd(cap, cap), slide),
-                            ),
-                            _mm256_cmp_pd::<_CMP_GT_OQ>(trial2, zero),
-                        ),
-                        touching_v,
-                    );
-                    let sliding = _mm256_movemask_pd(sliding_v) as usize;
-                    // Capped lanes, blended in without a branch (the lanes that
-                    // slide change from group to group): copysign(cap, trial),
-                    // cap >= 0, and the spring shortened to match.
-                    let capped = _mm256_or_pd(cap, _mm256_and_pd(trial, sign));
-                    let shortened = _mm256_mul_pd(neg(_mm256_add_pd(capped, damp)), inv_kt);
-                    ft = _mm256_blendv_pd(trial, capped, sliding_v);
-                    s = _mm256_blendv_pd(s, shortened, sliding_v);
-                    let idle = _mm256_movemask_pd(_mm256_and_pd(
-                        _mm256_cmp_pd::<_CMP_EQ_OQ>(trial2, zero),
-                        _mm256_cmp_pd::<_CMP_EQ_OQ>(cap, zero),
-                    )) as usize;
-                    // Closed = 1 where touching, Sliding = 2 where also sliding or idle.
-                    new = SPREAD[touching] + SPREAD[(sliding | idle) & touching];
+                let p = k0 + 4 * b;
+                let old = (status.as_ptr().add(p) as *const u32).read_unaligned();
+                let (out, new) = if _mm256_movemask_pd(geo.touching) != 0 {
+                    let (i, j) = indices(pairs.as_ptr().add(p), last);
+                    forces(&k, g, geo, i, j, spring.as_ptr().add(p))
+                } else {
                     // Open lanes: zero force, spring and normal force.
-                    ft = _mm256_and_pd(touching_v, ft);
-                    s = _mm256_and_pd(touching_v, s);
-                    normal = _mm256_and_pd(touching_v, normal);
-                    fx = _mm256_add_pd(_mm256_mul_pd(nx, normal), _mm256_mul_pd(neg(ny), ft));
-                    fy = _mm256_add_pd(_mm256_mul_pd(ny, normal), _mm256_mul_pd(nx, ft));
-                    fx = _mm256_and_pd(touching_v, fx);
-                    fy = _mm256_and_pd(touching_v, fy);
-                }
+                    (Output::zero(&k), 0)
+                };
                 if new != old {
                     for l in 0..4 {
                         let (a, b) = ((old >> (8 * l)) as u8, (new >> (8 * l)) as u8);
@@ -608,21 +698,442 @@ mod avx2 {
                     }
                 }
                 // Only codes 0, 1, 2 are written: valid `ContactStatus` values.
-                (status.as_mut_ptr().add(k) as *mut u32).write_unaligned(new);
-                _mm256_storeu_pd(spring.as_mut_ptr().add(k), s);
+                (status.as_mut_ptr().add(p) as *mut u32).write_unaligned(new);
+                out.store(spring.as_mut_ptr().add(p), load.as_mut_ptr().add(p));
+            }
+            k0 += 4 * groups;
+        }
+        n
+    }
+
+    #[cfg(feature = "dim2")]
+    use dim2::{forces, Geometry, Output};
+    #[cfg(feature = "dim3")]
+    use dim3::{forces, Geometry, Output};
+
+    /// Disks: a tangential quantity is its component along t = (-n_y, n_x).
+    #[cfg(feature = "dim2")]
+    mod dim2 {
+        use super::{lanes, Grains, Splat};
+        use crate::contacts::PairLoad;
+        use std::arch::x86_64::*;
+
+        const _: () = assert!(std::mem::size_of::<PairLoad>() == 32);
+
+        /// `a_i - a_j` for the (x, y) of 4 pairs, as x and y vectors of 4 lanes.
+        #[inline(always)]
+        unsafe fn differences(
+            base: *const f64,
+            i: [usize; 4],
+            j: [usize; 4],
+        ) -> (__m256d, __m256d) {
+            let d = |l: usize| {
+                _mm_sub_pd(
+                    _mm_loadu_pd(base.add(2 * i[l])),
+                    _mm_loadu_pd(base.add(2 * j[l])),
+                )
+            };
+            // a = (d0, d2), b = (d1, d3) as 128-bit halves; unpack per half.
+            let a = _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(d(0)), d(2));
+            let b = _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(d(1)), d(3));
+            (_mm256_unpacklo_pd(a, b), _mm256_unpackhi_pd(a, b))
+        }
+
+        /// Geometry of a group of 4 pairs, from the first pass of a batch.
+        #[derive(Clone, Copy)]
+        pub(super) struct Geometry {
+            nx: __m256d,
+            ny: __m256d,
+            overlap: __m256d,
+            /// |d|^2 q = |d|/(r_i + r_j), the overlap factor of [2.4].
+            d2q: __m256d,
+            ri: __m256d,
+            rj: __m256d,
+            pub(super) touching: __m256d,
+        }
+
+        impl Geometry {
+            #[inline(always)]
+            pub(super) unsafe fn zero(k: &Splat) -> Self {
+                let z = k.zero;
+                Geometry {
+                    nx: z,
+                    ny: z,
+                    overlap: z,
+                    d2q: z,
+                    ri: z,
+                    rj: z,
+                    touching: z,
+                }
+            }
+
+            /// Pairs `(i[l], j[l])`; indices in range.
+            #[inline(always)]
+            pub(super) unsafe fn new(k: &Splat, g: &Grains, i: [usize; 4], j: [usize; 4]) -> Self {
+                let (dx, dy) = differences(g.position.as_ptr() as *const f64, i, j);
+                let ri = lanes(g.radius.as_ptr(), i);
+                let rj = lanes(g.radius.as_ptr(), j);
+                let d2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
+                let rsum = _mm256_add_pd(ri, rj);
+                let touching = _mm256_cmp_pd::<_CMP_LT_OQ>(d2, _mm256_mul_pd(rsum, rsum));
+                let dist = _mm256_sqrt_pd(d2);
+                let q = _mm256_div_pd(k.one, _mm256_mul_pd(dist, rsum));
+                let inv = _mm256_mul_pd(q, rsum);
+                Geometry {
+                    nx: _mm256_mul_pd(dx, inv),
+                    ny: _mm256_mul_pd(dy, inv),
+                    overlap: _mm256_sub_pd(dist, rsum),
+                    d2q: _mm256_mul_pd(d2, q),
+                    ri,
+                    rj,
+                    touching,
+                }
+            }
+        }
+
+        /// What a group of 4 pairs writes: the spring and the load's parts.
+        pub(super) struct Output {
+            fx: __m256d,
+            fy: __m256d,
+            ft: __m256d,
+            normal: __m256d,
+            s: __m256d,
+        }
+
+        impl Output {
+            #[inline(always)]
+            pub(super) unsafe fn zero(k: &Splat) -> Self {
+                let z = k.zero;
+                Output {
+                    fx: z,
+                    fy: z,
+                    ft: z,
+                    normal: z,
+                    s: z,
+                }
+            }
+
+            /// Store the 4 springs at `spring` and the 4 loads at `load`.
+            #[inline(always)]
+            pub(super) unsafe fn store(self, spring: *mut f64, load: *mut PairLoad) {
+                _mm256_storeu_pd(spring, self.s);
                 // Transpose (fx, fy, ft, normal) x 4 lanes into 4 `PairLoad`s.
-                let t0 = _mm256_unpacklo_pd(fx, fy);
-                let t1 = _mm256_unpackhi_pd(fx, fy);
-                let t2 = _mm256_unpacklo_pd(ft, normal);
-                let t3 = _mm256_unpackhi_pd(ft, normal);
-                let out = load.as_mut_ptr().add(k) as *mut f64;
+                let t0 = _mm256_unpacklo_pd(self.fx, self.fy);
+                let t1 = _mm256_unpackhi_pd(self.fx, self.fy);
+                let t2 = _mm256_unpacklo_pd(self.ft, self.normal);
+                let t3 = _mm256_unpackhi_pd(self.ft, self.normal);
+                let out = load as *mut f64;
                 _mm256_storeu_pd(out, _mm256_permute2f128_pd::<0x20>(t0, t2));
                 _mm256_storeu_pd(out.add(4), _mm256_permute2f128_pd::<0x20>(t1, t3));
                 _mm256_storeu_pd(out.add(8), _mm256_permute2f128_pd::<0x31>(t0, t2));
                 _mm256_storeu_pd(out.add(12), _mm256_permute2f128_pd::<0x31>(t1, t3));
             }
-            k0 += 4 * groups;
         }
-        n
+
+        /// The second pass for 4 pairs with springs at `spring`: the output
+        /// and the status codes. Indices in range.
+        #[inline(always)]
+        pub(super) unsafe fn forces(
+            k: &Splat,
+            g: &Grains,
+            geo: &Geometry,
+            i: [usize; 4],
+            j: [usize; 4],
+            spring: *const f64,
+        ) -> (Output, u32) {
+            let touching = geo.touching;
+            let (nx, ny) = (geo.nx, geo.ny);
+            let (vx, vy) = differences(g.velocity.as_ptr() as *const f64, i, j);
+            let wi = lanes(g.omega.as_ptr(), i);
+            let wj = lanes(g.omega.as_ptr(), j);
+            let overlap_rate = _mm256_add_pd(_mm256_mul_pd(vx, nx), _mm256_mul_pd(vy, ny));
+            let spin = _mm256_add_pd(_mm256_mul_pd(wi, geo.ri), _mm256_mul_pd(wj, geo.rj));
+            let tof = _mm256_sub_pd(_mm256_mul_pd(nx, vy), _mm256_mul_pd(ny, vx));
+            let rate = _mm256_sub_pd(_mm256_mul_pd(tof, geo.d2q), spin);
+            let fn_trial = _mm256_sub_pd(
+                _mm256_mul_pd(k.neg_kn, geo.overlap),
+                _mm256_mul_pd(k.gamma_n, overlap_rate),
+            );
+            let normal = k.clamp(fn_trial);
+            let s = _mm256_add_pd(_mm256_loadu_pd(spring), _mm256_mul_pd(rate, k.dt));
+            let damp = _mm256_mul_pd(rate, k.gamma_t);
+            let trial = k.neg(_mm256_add_pd(_mm256_mul_pd(s, k.kt), damp));
+            let trial2 = _mm256_mul_pd(trial, trial);
+            let cap = _mm256_mul_pd(k.mu, normal);
+            let (sliding, codes) = k.decide(trial2, cap, touching);
+            // Capped lanes, blended in without a branch (the lanes that
+            // slide change from group to group): copysign(cap, trial),
+            // cap >= 0, and the spring shortened to match.
+            let capped = _mm256_or_pd(cap, _mm256_and_pd(trial, k.sign));
+            let shortened = _mm256_mul_pd(k.neg(_mm256_add_pd(capped, damp)), k.inv_kt);
+            let ft = _mm256_blendv_pd(trial, capped, sliding);
+            let s = _mm256_blendv_pd(s, shortened, sliding);
+            // Open lanes: zero force, spring and normal force.
+            let ft = _mm256_and_pd(touching, ft);
+            let s = _mm256_and_pd(touching, s);
+            let normal = _mm256_and_pd(touching, normal);
+            let fx = _mm256_add_pd(_mm256_mul_pd(nx, normal), _mm256_mul_pd(k.neg(ny), ft));
+            let fy = _mm256_add_pd(_mm256_mul_pd(ny, normal), _mm256_mul_pd(nx, ft));
+            let out = Output {
+                fx: _mm256_and_pd(touching, fx),
+                fy: _mm256_and_pd(touching, fy),
+                ft,
+                normal,
+                s,
+            };
+            (out, codes)
+        }
+    }
+
+    /// Spheres: a tangential quantity is a vector; per pair 3 components,
+    /// each the same expression as the scalar kernel's.
+    #[cfg(feature = "dim3")]
+    mod dim3 {
+        use super::{lanes, Grains, Splat};
+        use crate::contacts::PairLoad;
+        use crate::math::Tangent;
+        use std::arch::x86_64::*;
+
+        const _: () = assert!(std::mem::size_of::<PairLoad>() == 64);
+        const _: () = assert!(std::mem::size_of::<Tangent>() == 24);
+
+        /// A (x, y, z) triple of lanes.
+        type V3 = [__m256d; 3];
+
+        /// The first 3 of 4 lanes: one (x, y, z), in bounds.
+        #[inline(always)]
+        unsafe fn xyz() -> __m256i {
+            _mm256_set_epi64x(0, -1, -1, -1)
+        }
+
+        /// The 4x4 transpose: rows to columns and back.
+        #[inline(always)]
+        unsafe fn transpose(r: [__m256d; 4]) -> [__m256d; 4] {
+            let t0 = _mm256_unpacklo_pd(r[0], r[1]);
+            let t1 = _mm256_unpackhi_pd(r[0], r[1]);
+            let t2 = _mm256_unpacklo_pd(r[2], r[3]);
+            let t3 = _mm256_unpackhi_pd(r[2], r[3]);
+            [
+                _mm256_permute2f128_pd::<0x20>(t0, t2),
+                _mm256_permute2f128_pd::<0x20>(t1, t3),
+                _mm256_permute2f128_pd::<0x31>(t0, t2),
+                _mm256_permute2f128_pd::<0x31>(t1, t3),
+            ]
+        }
+
+        /// `base[3 i[l] + a]` in lane `l` of component `a`.
+        #[inline(always)]
+        unsafe fn gather(base: *const f64, i: [usize; 4]) -> V3 {
+            let row = |l: usize| _mm256_maskload_pd(base.add(3 * i[l]), xyz());
+            let [x, y, z, _] = transpose([row(0), row(1), row(2), row(3)]);
+            [x, y, z]
+        }
+
+        /// `a_i - a_j` for the (x, y, z) of 4 pairs (subtracted as rows).
+        #[inline(always)]
+        unsafe fn differences(base: *const f64, i: [usize; 4], j: [usize; 4]) -> V3 {
+            let row = |l: usize| {
+                _mm256_sub_pd(
+                    _mm256_maskload_pd(base.add(3 * i[l]), xyz()),
+                    _mm256_maskload_pd(base.add(3 * j[l]), xyz()),
+                )
+            };
+            let [x, y, z, _] = transpose([row(0), row(1), row(2), row(3)]);
+            [x, y, z]
+        }
+
+        /// `(a_x b_x + a_y b_y) + a_z b_z`, nalgebra's order.
+        #[inline(always)]
+        unsafe fn dot(a: V3, b: V3) -> __m256d {
+            _mm256_add_pd(
+                _mm256_add_pd(_mm256_mul_pd(a[0], b[0]), _mm256_mul_pd(a[1], b[1])),
+                _mm256_mul_pd(a[2], b[2]),
+            )
+        }
+
+        /// `a x b`, nalgebra's expressions.
+        #[inline(always)]
+        unsafe fn cross(a: V3, b: V3) -> V3 {
+            let m = |p: usize, q: usize| _mm256_mul_pd(a[p], b[q]);
+            [
+                _mm256_sub_pd(m(1, 2), m(2, 1)),
+                _mm256_sub_pd(m(2, 0), m(0, 2)),
+                _mm256_sub_pd(m(0, 1), m(1, 0)),
+            ]
+        }
+
+        /// Component-wise `f(a, b)` and `f(a, s)` for a lane scalar `s`.
+        #[inline(always)]
+        unsafe fn map2(a: V3, b: V3, f: impl Fn(__m256d, __m256d) -> __m256d) -> V3 {
+            [f(a[0], b[0]), f(a[1], b[1]), f(a[2], b[2])]
+        }
+        #[inline(always)]
+        unsafe fn map(a: V3, s: __m256d, f: impl Fn(__m256d, __m256d) -> __m256d) -> V3 {
+            map2(a, [s; 3], f)
+        }
+
+        /// Geometry of a group of 4 pairs, from the first pass of a batch.
+        #[derive(Clone, Copy)]
+        pub(super) struct Geometry {
+            n: V3,
+            overlap: __m256d,
+            /// 1 + D_n/(r_i + r_j), the overlap factor of [2.4].
+            factor: __m256d,
+            ri: __m256d,
+            rj: __m256d,
+            pub(super) touching: __m256d,
+        }
+
+        impl Geometry {
+            #[inline(always)]
+            pub(super) unsafe fn zero(k: &Splat) -> Self {
+                let z = k.zero;
+                Geometry {
+                    n: [z; 3],
+                    overlap: z,
+                    factor: z,
+                    ri: z,
+                    rj: z,
+                    touching: z,
+                }
+            }
+
+            /// Pairs `(i[l], j[l])`; indices in range.
+            #[inline(always)]
+            pub(super) unsafe fn new(k: &Splat, g: &Grains, i: [usize; 4], j: [usize; 4]) -> Self {
+                let d = differences(g.position.as_ptr() as *const f64, i, j);
+                let ri = lanes(g.radius.as_ptr(), i);
+                let rj = lanes(g.radius.as_ptr(), j);
+                let d2 = dot(d, d);
+                let rsum = _mm256_add_pd(ri, rj);
+                // Open at d2 >= rsum^2 (NaN counts as touching, as in `one_pair`).
+                let touching = _mm256_cmp_pd::<_CMP_NGE_UQ>(d2, _mm256_mul_pd(rsum, rsum));
+                let dist = _mm256_sqrt_pd(d2);
+                let overlap = _mm256_sub_pd(dist, rsum);
+                Geometry {
+                    n: map(d, _mm256_div_pd(k.one, dist), |a, b| _mm256_mul_pd(a, b)),
+                    overlap,
+                    factor: _mm256_add_pd(k.one, _mm256_div_pd(overlap, rsum)),
+                    ri,
+                    rj,
+                    touching,
+                }
+            }
+        }
+
+        /// What a group of 4 pairs writes: the spring and the load's parts.
+        pub(super) struct Output {
+            force: V3,
+            moment: V3,
+            normal: __m256d,
+            s: V3,
+        }
+
+        impl Output {
+            #[inline(always)]
+            pub(super) unsafe fn zero(k: &Splat) -> Self {
+                let z = [k.zero; 3];
+                Output {
+                    force: z,
+                    moment: z,
+                    normal: k.zero,
+                    s: z,
+                }
+            }
+
+            /// Store the 4 springs at `spring` and the 4 loads at `load`.
+            #[inline(always)]
+            pub(super) unsafe fn store(self, spring: *mut Tangent, load: *mut PairLoad) {
+                let z = _mm256_setzero_pd();
+                // Rows of 3 springs, each stored whole with a lane to spare
+                // that the next row overwrites; the last row masked.
+                let s = transpose([self.s[0], self.s[1], self.s[2], z]);
+                let out = spring as *mut f64;
+                for (l, row) in s.iter().enumerate().take(3) {
+                    _mm256_storeu_pd(out.add(3 * l), *row);
+                }
+                _mm256_maskstore_pd(out.add(9), xyz(), s[3]);
+                // A 3D `PairLoad` is (force, moment, normal force, padding):
+                // two rows of 4 per pair, 32-byte aligned.
+                let [f, m] = [self.force, self.moment];
+                let a = transpose([f[0], f[1], f[2], m[0]]);
+                let b = transpose([m[1], m[2], self.normal, z]);
+                let out = load as *mut f64;
+                for l in 0..4 {
+                    _mm256_store_pd(out.add(8 * l), a[l]);
+                    _mm256_store_pd(out.add(8 * l + 4), b[l]);
+                }
+            }
+        }
+
+        /// The second pass for 4 pairs with springs at `spring`: the output
+        /// and the status codes. Indices in range.
+        #[inline(always)]
+        pub(super) unsafe fn forces(
+            k: &Splat,
+            g: &Grains,
+            geo: &Geometry,
+            i: [usize; 4],
+            j: [usize; 4],
+            spring: *const Tangent,
+        ) -> (Output, u32) {
+            let add = |a, b| _mm256_add_pd(a, b);
+            let sub = |a, b| _mm256_sub_pd(a, b);
+            let mul = |a, b| _mm256_mul_pd(a, b);
+            let touching = geo.touching;
+            let n = geo.n;
+            let v = differences(g.velocity.as_ptr() as *const f64, i, j);
+            let omega = g.omega.as_ptr() as *const f64;
+            let spin = map2(
+                map(gather(omega, i), geo.ri, mul),
+                map(gather(omega, j), geo.rj, mul),
+                add,
+            );
+            let overlap_rate = dot(v, n);
+            // [2.4]: (v - n (v . n)) (1 + D_n/(r_i + r_j)) - spin x n.
+            let rate = map2(
+                map(map2(v, map(n, overlap_rate, mul), sub), geo.factor, mul),
+                cross(spin, n),
+                sub,
+            );
+            let fn_trial = sub(mul(k.neg_kn, geo.overlap), mul(k.gamma_n, overlap_rate));
+            let normal = k.clamp(fn_trial);
+            // `tangent_rotate`: the spring projected on the tangent plane and
+            // scaled back to its length; kept if of length 0, zero if normal.
+            let s0 = gather(spring as *const f64, [0, 1, 2, 3]);
+            let len2 = dot(s0, s0);
+            let p = map2(s0, map(n, dot(n, s0), mul), sub);
+            let p2 = dot(p, p);
+            let scaled = map(p, _mm256_sqrt_pd(_mm256_div_pd(len2, p2)), mul);
+            let keep = _mm256_cmp_pd::<_CMP_EQ_OQ>(len2, k.zero);
+            let flat = _mm256_cmp_pd::<_CMP_GT_OQ>(p2, k.zero);
+            let turned = map2(map(scaled, flat, |a, m| _mm256_and_pd(m, a)), s0, |a, b| {
+                _mm256_blendv_pd(a, b, keep)
+            });
+            let s = map2(turned, map(rate, k.dt, mul), add);
+            let damp = map(rate, k.gamma_t, mul);
+            let trial = map2(map(s, k.kt, mul), damp, |a, b| k.neg(add(a, b)));
+            let trial2 = dot(trial, trial);
+            let cap = mul(k.mu, normal);
+            let (sliding, codes) = k.decide(trial2, cap, touching);
+            // Capped lanes, blended in without a branch (the lanes that
+            // slide change from group to group): the trial force scaled to
+            // the cap, and the spring shortened to match.
+            let capped = map(trial, _mm256_div_pd(cap, _mm256_sqrt_pd(trial2)), mul);
+            let shortened = map2(capped, damp, |a, b| _mm256_div_pd(k.neg(add(a, b)), k.kt));
+            let blend = |a, b| _mm256_blendv_pd(a, b, sliding);
+            let ft = map2(trial, capped, blend);
+            let s = map2(s, shortened, blend);
+            // Open lanes: zero force, spring and normal force.
+            let open = |a: V3| map(a, touching, |a, m| _mm256_and_pd(m, a));
+            let normal = _mm256_and_pd(touching, normal);
+            let out = Output {
+                force: open(map2(map(n, normal, mul), ft, add)),
+                moment: open(cross(n, ft)),
+                normal,
+                s: open(s),
+            };
+            (out, codes)
+        }
     }
 }

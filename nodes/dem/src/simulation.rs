@@ -18,9 +18,10 @@
 //! data alone, never by the thread count: a run is bitwise the same on 1 and
 //! on 2 threads.
 //!
-//! For [`LinearSpringDashpot`] in 2D the pair forces come from a SIMD kernel
+//! For [`LinearSpringDashpot`] the pair forces come from a SIMD kernel
 //! (`pair_kernel`), whose scalar fallback gives the same bits
-//! ([`Simulation::set_simd`] forces it); the kicks run as a vectorized loop
+//! ([`Simulation::set_simd`] forces it), in 3D also the same bits as the
+//! generic path of any law; the kicks run as a vectorized loop
 //! over flat arrays. Per rebuild, each grain gets its pairs as one gather
 //! list and the walls it can reach before the next rebuild; the others are
 //! not checked against walls.
@@ -517,7 +518,6 @@ impl<L: ContactLaw> Simulation<L> {
 
     /// Phase 3: the force of every candidate pair, and status transitions.
     fn pair_forces(&mut self) {
-        #[cfg(feature = "dim2")]
         if let Some(law) = self.law.as_linear_spring_dashpot() {
             let c = crate::pair_kernel::Coefficients::new(law, self.mu, self.dt);
             let g = &self.grains;
@@ -539,7 +539,7 @@ impl<L: ContactLaw> Simulation<L> {
         self.generic_pair_forces();
     }
 
-    /// Phase 3 for any law and dimension.
+    /// Phase 3 for any law.
     fn generic_pair_forces(&mut self) {
         let nt = self.pool.n_threads();
         let (dt, mu) = (self.dt, self.mu);
@@ -991,7 +991,6 @@ fn touches_any(c: &ContactSet, i: usize) -> bool {
 }
 
 /// Run `f` on each thread's range of pairs, then add up the transitions.
-#[cfg(feature = "dim2")]
 fn for_pair_ranges<F>(pool: &WorkerPool, c: &mut ContactSet, transitions: &mut Transitions, f: F)
 where
     F: Fn(crate::pair_kernel::Pairs, &mut Transitions) + Sync,
@@ -1122,13 +1121,20 @@ mod tests {
         bits
     }
 
-    /// 1 and 2 threads, SIMD and scalar kernels, `run(n)` and `n` single
-    /// steps: all the same bits. (Phases split work differently in each.)
+    /// 1, 2 and 3 threads, SIMD and scalar kernels, `run(n)` and `n` single
+    /// steps: all the same bits as the reference, in 2D the scalar kernel,
+    /// in 3D the generic path. (Phases split work differently in each.)
     #[test]
     fn runs_are_bitwise_identical_across_threads_and_kernels() {
         let steps = 3000;
-        let mut reference = crowded(1, |l| l);
-        reference.set_simd(false);
+        #[cfg(feature = "dim2")]
+        let mut reference = {
+            let mut sim = crowded(1, |l| l);
+            sim.set_simd(false);
+            sim
+        };
+        #[cfg(feature = "dim3")]
+        let mut reference = crowded(1, Generic);
         reference.damping = GrainDamping::Contactless(2.0);
         reference.run(steps / 2);
         reference.damping = GrainDamping::None;
@@ -1144,6 +1150,7 @@ mod tests {
         assert!(reference.contacts.rebuilds > 2);
         let expected = state(&reference);
         for (threads, simd, single_steps) in [
+            (1, false, false),
             (1, true, false),
             (2, true, false),
             (2, false, false),
