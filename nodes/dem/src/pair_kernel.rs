@@ -643,15 +643,15 @@ mod avx2 {
         }
     }
 
-    /// Groups of 4 pairs per batch: the first pass (positions, the square
-    /// root and the divisions) runs over the whole batch before the second
-    /// (velocities, springs, forces), so that the long latency of the
-    /// divider is overlapped between independent groups.
-    const BATCH: usize = 32;
-
     /// Pairs in groups of 4 lanes; returns how many were done (a multiple
     /// of 4), the caller does the rest. The same operations, in the same
     /// order, as `one_pair` (no fused multiply-add).
+    ///
+    /// A batch of groups goes through the dimension's passes, each over the
+    /// whole batch, positions, the square root and the divisions first: the
+    /// divider's long latency is then overlapped between independent groups
+    /// (a group's work from positions to forces is one long chain, more than
+    /// the CPU's window holds). Then the statuses and outputs are written.
     ///
     /// # Safety
     /// The CPU must have AVX2; `spring`, `status` and `load` as long as
@@ -669,26 +669,21 @@ mod avx2 {
         let n = pairs.len() / 4 * 4;
         let last = g.radius.len() - 1;
         let k = Splat::new(c);
-        let mut geometry = [Geometry::zero(&k); BATCH];
+        let mut batch = [Group::zero(&k); BATCH];
         let mut k0 = 0;
         while k0 < n {
             let groups = ((n - k0) / 4).min(BATCH);
-            // SAFETY (both passes): k0 + 4 groups <= n <= the length of every
+            let batch = &mut batch[..groups];
+            // SAFETY (whole batch): k0 + 4 groups <= n <= the length of every
             // per-pair slice; grain indices are clamped to the grain slices.
-            for (b, geo) in geometry[..groups].iter_mut().enumerate() {
-                let (i, j) = indices(pairs.as_ptr().add(k0 + 4 * b), last);
-                *geo = Geometry::new(&k, g, i, j);
+            for (b, group) in batch.iter_mut().enumerate() {
+                (group.i, group.j) = indices(pairs.as_ptr().add(k0 + 4 * b), last);
             }
-            for (b, geo) in geometry[..groups].iter().enumerate() {
+            passes(&k, g, batch, spring.as_ptr().add(k0));
+            for (b, group) in batch.iter().enumerate() {
                 let p = k0 + 4 * b;
                 let old = (status.as_ptr().add(p) as *const u32).read_unaligned();
-                let (out, new) = if _mm256_movemask_pd(geo.touching) != 0 {
-                    let (i, j) = indices(pairs.as_ptr().add(p), last);
-                    forces(&k, g, geo, i, j, spring.as_ptr().add(p))
-                } else {
-                    // Open lanes: zero force, spring and normal force.
-                    (Output::zero(&k), 0)
-                };
+                let new = group.codes;
                 if new != old {
                     for l in 0..4 {
                         let (a, b) = ((old >> (8 * l)) as u8, (new >> (8 * l)) as u8);
@@ -699,7 +694,7 @@ mod avx2 {
                 }
                 // Only codes 0, 1, 2 are written: valid `ContactStatus` values.
                 (status.as_mut_ptr().add(p) as *mut u32).write_unaligned(new);
-                out.store(spring.as_mut_ptr().add(p), load.as_mut_ptr().add(p));
+                group.store(spring.as_mut_ptr().add(p), load.as_mut_ptr().add(p));
             }
             k0 += 4 * groups;
         }
@@ -707,9 +702,9 @@ mod avx2 {
     }
 
     #[cfg(feature = "dim2")]
-    use dim2::{forces, Geometry, Output};
+    use dim2::{passes, Group, BATCH};
     #[cfg(feature = "dim3")]
-    use dim3::{forces, Geometry, Output};
+    use dim3::{passes, Group, BATCH};
 
     /// Disks: a tangential quantity is its component along t = (-n_y, n_x).
     #[cfg(feature = "dim2")]
@@ -719,6 +714,9 @@ mod avx2 {
         use std::arch::x86_64::*;
 
         const _: () = assert!(std::mem::size_of::<PairLoad>() == 32);
+
+        /// Groups of 4 pairs per batch.
+        pub(super) const BATCH: usize = 32;
 
         /// `a_i - a_j` for the (x, y) of 4 pairs, as x and y vectors of 4 lanes.
         #[inline(always)]
@@ -739,9 +737,11 @@ mod avx2 {
             (_mm256_unpacklo_pd(a, b), _mm256_unpackhi_pd(a, b))
         }
 
-        /// Geometry of a group of 4 pairs, from the first pass of a batch.
+        /// A group of 4 pairs through the passes of a batch.
         #[derive(Clone, Copy)]
-        pub(super) struct Geometry {
+        pub(super) struct Group {
+            pub(super) i: [usize; 4],
+            pub(super) j: [usize; 4],
             nx: __m256d,
             ny: __m256d,
             overlap: __m256d,
@@ -749,50 +749,9 @@ mod avx2 {
             d2q: __m256d,
             ri: __m256d,
             rj: __m256d,
-            pub(super) touching: __m256d,
-        }
-
-        impl Geometry {
-            #[inline(always)]
-            pub(super) unsafe fn zero(k: &Splat) -> Self {
-                let z = k.zero;
-                Geometry {
-                    nx: z,
-                    ny: z,
-                    overlap: z,
-                    d2q: z,
-                    ri: z,
-                    rj: z,
-                    touching: z,
-                }
-            }
-
-            /// Pairs `(i[l], j[l])`; indices in range.
-            #[inline(always)]
-            pub(super) unsafe fn new(k: &Splat, g: &Grains, i: [usize; 4], j: [usize; 4]) -> Self {
-                let (dx, dy) = differences(g.position.as_ptr() as *const f64, i, j);
-                let ri = lanes(g.radius.as_ptr(), i);
-                let rj = lanes(g.radius.as_ptr(), j);
-                let d2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
-                let rsum = _mm256_add_pd(ri, rj);
-                let touching = _mm256_cmp_pd::<_CMP_LT_OQ>(d2, _mm256_mul_pd(rsum, rsum));
-                let dist = _mm256_sqrt_pd(d2);
-                let q = _mm256_div_pd(k.one, _mm256_mul_pd(dist, rsum));
-                let inv = _mm256_mul_pd(q, rsum);
-                Geometry {
-                    nx: _mm256_mul_pd(dx, inv),
-                    ny: _mm256_mul_pd(dy, inv),
-                    overlap: _mm256_sub_pd(dist, rsum),
-                    d2q: _mm256_mul_pd(d2, q),
-                    ri,
-                    rj,
-                    touching,
-                }
-            }
-        }
-
-        /// What a group of 4 pairs writes: the spring and the load's parts.
-        pub(super) struct Output {
+            touching: __m256d,
+            /// The outputs: status codes, forces, springs.
+            pub(super) codes: u32,
             fx: __m256d,
             fy: __m256d,
             ft: __m256d,
@@ -800,11 +759,43 @@ mod avx2 {
             s: __m256d,
         }
 
-        impl Output {
+        /// The first pass (positions, the square root and the division),
+        /// then the second (velocities, springs, forces). Grain indices in
+        /// range, springs of the batch at `spring`.
+        #[inline(always)]
+        pub(super) unsafe fn passes(
+            k: &Splat,
+            g: &Grains,
+            batch: &mut [Group],
+            spring: *const f64,
+        ) {
+            for group in batch.iter_mut() {
+                group.geometry(k, g);
+            }
+            for (b, group) in batch.iter_mut().enumerate() {
+                if _mm256_movemask_pd(group.touching) != 0 {
+                    group.forces(k, g, spring.add(4 * b));
+                } else {
+                    group.clear(k);
+                }
+            }
+        }
+
+        impl Group {
             #[inline(always)]
             pub(super) unsafe fn zero(k: &Splat) -> Self {
                 let z = k.zero;
-                Output {
+                Group {
+                    i: [0; 4],
+                    j: [0; 4],
+                    nx: z,
+                    ny: z,
+                    overlap: z,
+                    d2q: z,
+                    ri: z,
+                    rj: z,
+                    touching: z,
+                    codes: 0,
                     fx: z,
                     fy: z,
                     ft: z,
@@ -813,9 +804,80 @@ mod avx2 {
                 }
             }
 
+            #[inline(always)]
+            unsafe fn geometry(&mut self, k: &Splat, g: &Grains) {
+                let (i, j) = (self.i, self.j);
+                let (dx, dy) = differences(g.position.as_ptr() as *const f64, i, j);
+                let ri = lanes(g.radius.as_ptr(), i);
+                let rj = lanes(g.radius.as_ptr(), j);
+                let d2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
+                let rsum = _mm256_add_pd(ri, rj);
+                self.touching = _mm256_cmp_pd::<_CMP_LT_OQ>(d2, _mm256_mul_pd(rsum, rsum));
+                let dist = _mm256_sqrt_pd(d2);
+                let q = _mm256_div_pd(k.one, _mm256_mul_pd(dist, rsum));
+                let inv = _mm256_mul_pd(q, rsum);
+                self.nx = _mm256_mul_pd(dx, inv);
+                self.ny = _mm256_mul_pd(dy, inv);
+                self.overlap = _mm256_sub_pd(dist, rsum);
+                self.d2q = _mm256_mul_pd(d2, q);
+                self.ri = ri;
+                self.rj = rj;
+            }
+
+            /// Open lanes: zero force, spring and normal force.
+            #[inline(always)]
+            unsafe fn clear(&mut self, k: &Splat) {
+                self.codes = 0;
+                (self.fx, self.fy, self.ft, self.normal, self.s) =
+                    (k.zero, k.zero, k.zero, k.zero, k.zero);
+            }
+
+            /// With the springs at `spring`.
+            #[inline(always)]
+            unsafe fn forces(&mut self, k: &Splat, g: &Grains, spring: *const f64) {
+                let touching = self.touching;
+                let (nx, ny) = (self.nx, self.ny);
+                let (vx, vy) = differences(g.velocity.as_ptr() as *const f64, self.i, self.j);
+                let wi = lanes(g.omega.as_ptr(), self.i);
+                let wj = lanes(g.omega.as_ptr(), self.j);
+                let overlap_rate = _mm256_add_pd(_mm256_mul_pd(vx, nx), _mm256_mul_pd(vy, ny));
+                let spin = _mm256_add_pd(_mm256_mul_pd(wi, self.ri), _mm256_mul_pd(wj, self.rj));
+                let tof = _mm256_sub_pd(_mm256_mul_pd(nx, vy), _mm256_mul_pd(ny, vx));
+                let rate = _mm256_sub_pd(_mm256_mul_pd(tof, self.d2q), spin);
+                let fn_trial = _mm256_sub_pd(
+                    _mm256_mul_pd(k.neg_kn, self.overlap),
+                    _mm256_mul_pd(k.gamma_n, overlap_rate),
+                );
+                let normal = k.clamp(fn_trial);
+                let s = _mm256_add_pd(_mm256_loadu_pd(spring), _mm256_mul_pd(rate, k.dt));
+                let damp = _mm256_mul_pd(rate, k.gamma_t);
+                let trial = k.neg(_mm256_add_pd(_mm256_mul_pd(s, k.kt), damp));
+                let trial2 = _mm256_mul_pd(trial, trial);
+                let cap = _mm256_mul_pd(k.mu, normal);
+                let sliding;
+                (sliding, self.codes) = k.decide(trial2, cap, touching);
+                // Capped lanes, blended in without a branch (the lanes that
+                // slide change from group to group): copysign(cap, trial),
+                // cap >= 0, and the spring shortened to match.
+                let capped = _mm256_or_pd(cap, _mm256_and_pd(trial, k.sign));
+                let shortened = _mm256_mul_pd(k.neg(_mm256_add_pd(capped, damp)), k.inv_kt);
+                let ft = _mm256_blendv_pd(trial, capped, sliding);
+                let s = _mm256_blendv_pd(s, shortened, sliding);
+                // Open lanes: zero force, spring and normal force.
+                let ft = _mm256_and_pd(touching, ft);
+                let normal = _mm256_and_pd(touching, normal);
+                let fx = _mm256_add_pd(_mm256_mul_pd(nx, normal), _mm256_mul_pd(k.neg(ny), ft));
+                let fy = _mm256_add_pd(_mm256_mul_pd(ny, normal), _mm256_mul_pd(nx, ft));
+                self.fx = _mm256_and_pd(touching, fx);
+                self.fy = _mm256_and_pd(touching, fy);
+                self.ft = ft;
+                self.normal = normal;
+                self.s = _mm256_and_pd(touching, s);
+            }
+
             /// Store the 4 springs at `spring` and the 4 loads at `load`.
             #[inline(always)]
-            pub(super) unsafe fn store(self, spring: *mut f64, load: *mut PairLoad) {
+            pub(super) unsafe fn store(&self, spring: *mut f64, load: *mut PairLoad) {
                 _mm256_storeu_pd(spring, self.s);
                 // Transpose (fx, fy, ft, normal) x 4 lanes into 4 `PairLoad`s.
                 let t0 = _mm256_unpacklo_pd(self.fx, self.fy);
@@ -828,60 +890,6 @@ mod avx2 {
                 _mm256_storeu_pd(out.add(8), _mm256_permute2f128_pd::<0x31>(t0, t2));
                 _mm256_storeu_pd(out.add(12), _mm256_permute2f128_pd::<0x31>(t1, t3));
             }
-        }
-
-        /// The second pass for 4 pairs with springs at `spring`: the output
-        /// and the status codes. Indices in range.
-        #[inline(always)]
-        pub(super) unsafe fn forces(
-            k: &Splat,
-            g: &Grains,
-            geo: &Geometry,
-            i: [usize; 4],
-            j: [usize; 4],
-            spring: *const f64,
-        ) -> (Output, u32) {
-            let touching = geo.touching;
-            let (nx, ny) = (geo.nx, geo.ny);
-            let (vx, vy) = differences(g.velocity.as_ptr() as *const f64, i, j);
-            let wi = lanes(g.omega.as_ptr(), i);
-            let wj = lanes(g.omega.as_ptr(), j);
-            let overlap_rate = _mm256_add_pd(_mm256_mul_pd(vx, nx), _mm256_mul_pd(vy, ny));
-            let spin = _mm256_add_pd(_mm256_mul_pd(wi, geo.ri), _mm256_mul_pd(wj, geo.rj));
-            let tof = _mm256_sub_pd(_mm256_mul_pd(nx, vy), _mm256_mul_pd(ny, vx));
-            let rate = _mm256_sub_pd(_mm256_mul_pd(tof, geo.d2q), spin);
-            let fn_trial = _mm256_sub_pd(
-                _mm256_mul_pd(k.neg_kn, geo.overlap),
-                _mm256_mul_pd(k.gamma_n, overlap_rate),
-            );
-            let normal = k.clamp(fn_trial);
-            let s = _mm256_add_pd(_mm256_loadu_pd(spring), _mm256_mul_pd(rate, k.dt));
-            let damp = _mm256_mul_pd(rate, k.gamma_t);
-            let trial = k.neg(_mm256_add_pd(_mm256_mul_pd(s, k.kt), damp));
-            let trial2 = _mm256_mul_pd(trial, trial);
-            let cap = _mm256_mul_pd(k.mu, normal);
-            let (sliding, codes) = k.decide(trial2, cap, touching);
-            // Capped lanes, blended in without a branch (the lanes that
-            // slide change from group to group): copysign(cap, trial),
-            // cap >= 0, and the spring shortened to match.
-            let capped = _mm256_or_pd(cap, _mm256_and_pd(trial, k.sign));
-            let shortened = _mm256_mul_pd(k.neg(_mm256_add_pd(capped, damp)), k.inv_kt);
-            let ft = _mm256_blendv_pd(trial, capped, sliding);
-            let s = _mm256_blendv_pd(s, shortened, sliding);
-            // Open lanes: zero force, spring and normal force.
-            let ft = _mm256_and_pd(touching, ft);
-            let s = _mm256_and_pd(touching, s);
-            let normal = _mm256_and_pd(touching, normal);
-            let fx = _mm256_add_pd(_mm256_mul_pd(nx, normal), _mm256_mul_pd(k.neg(ny), ft));
-            let fy = _mm256_add_pd(_mm256_mul_pd(ny, normal), _mm256_mul_pd(nx, ft));
-            let out = Output {
-                fx: _mm256_and_pd(touching, fx),
-                fy: _mm256_and_pd(touching, fy),
-                ft,
-                normal,
-                s,
-            };
-            (out, codes)
         }
     }
 
@@ -896,6 +904,10 @@ mod avx2 {
 
         const _: () = assert!(std::mem::size_of::<PairLoad>() == 64);
         const _: () = assert!(std::mem::size_of::<Tangent>() == 24);
+
+        /// Groups of 4 pairs per batch (a group's state is 1 KB: the batch
+        /// stays in the L1 cache).
+        pub(super) const BATCH: usize = 16;
 
         /// A (x, y, z) triple of lanes.
         type V3 = [__m256d; 3];
@@ -972,78 +984,197 @@ mod avx2 {
             map2(a, [s; 3], f)
         }
 
-        /// Geometry of a group of 4 pairs, from the first pass of a batch.
+        /// A group of 4 pairs through the passes of a batch.
         #[derive(Clone, Copy)]
-        pub(super) struct Geometry {
+        pub(super) struct Group {
+            pub(super) i: [usize; 4],
+            pub(super) j: [usize; 4],
             n: V3,
             overlap: __m256d,
             /// 1 + D_n/(r_i + r_j), the overlap factor of [2.4].
             factor: __m256d,
             ri: __m256d,
             rj: __m256d,
-            pub(super) touching: __m256d,
+            touching: __m256d,
+            /// The spring: turned into the tangent plane, then stretched
+            /// (and shortened if sliding).
+            s: V3,
+            /// Trial force, gamma_t dD_t/dt, |trial|^2, mu F_n, F_n.
+            trial: V3,
+            damp: V3,
+            trial2: __m256d,
+            cap: __m256d,
+            normal: __m256d,
+            sliding: __m256d,
+            /// The outputs: status codes and forces (and `s`, `normal`).
+            pub(super) codes: u32,
+            force: V3,
+            moment: V3,
         }
 
-        impl Geometry {
+        /// The passes: geometry (the square root and two divisions), the
+        /// spring's turn (a division and a square root), the trial force,
+        /// the Coulomb cap (a square root and four divisions). Each has one
+        /// short chain through the divider. Grain indices in range, springs
+        /// of the batch at `spring`.
+        #[inline(always)]
+        pub(super) unsafe fn passes(
+            k: &Splat,
+            g: &Grains,
+            batch: &mut [Group],
+            spring: *const Tangent,
+        ) {
+            for group in batch.iter_mut() {
+                group.geometry(k, g);
+            }
+            let touching = |group: &Group| _mm256_movemask_pd(group.touching) != 0;
+            for (b, group) in batch.iter_mut().enumerate() {
+                if touching(group) {
+                    group.turn(k, spring.add(4 * b));
+                }
+            }
+            for group in batch.iter_mut() {
+                if touching(group) {
+                    group.trial(k, g);
+                } else {
+                    group.clear(k);
+                }
+            }
+            for group in batch.iter_mut() {
+                if touching(group) {
+                    group.cap(k);
+                }
+            }
+        }
+
+        impl Group {
             #[inline(always)]
             pub(super) unsafe fn zero(k: &Splat) -> Self {
                 let z = k.zero;
-                Geometry {
+                Group {
+                    i: [0; 4],
+                    j: [0; 4],
                     n: [z; 3],
                     overlap: z,
                     factor: z,
                     ri: z,
                     rj: z,
                     touching: z,
+                    s: [z; 3],
+                    trial: [z; 3],
+                    damp: [z; 3],
+                    trial2: z,
+                    cap: z,
+                    normal: z,
+                    sliding: z,
+                    codes: 0,
+                    force: [z; 3],
+                    moment: [z; 3],
                 }
             }
 
-            /// Pairs `(i[l], j[l])`; indices in range.
             #[inline(always)]
-            pub(super) unsafe fn new(k: &Splat, g: &Grains, i: [usize; 4], j: [usize; 4]) -> Self {
-                let d = differences(g.position.as_ptr() as *const f64, i, j);
-                let ri = lanes(g.radius.as_ptr(), i);
-                let rj = lanes(g.radius.as_ptr(), j);
+            unsafe fn geometry(&mut self, k: &Splat, g: &Grains) {
+                let d = differences(g.position.as_ptr() as *const f64, self.i, self.j);
+                let ri = lanes(g.radius.as_ptr(), self.i);
+                let rj = lanes(g.radius.as_ptr(), self.j);
                 let d2 = dot(d, d);
                 let rsum = _mm256_add_pd(ri, rj);
                 // Open at d2 >= rsum^2 (NaN counts as touching, as in `one_pair`).
-                let touching = _mm256_cmp_pd::<_CMP_NGE_UQ>(d2, _mm256_mul_pd(rsum, rsum));
+                self.touching = _mm256_cmp_pd::<_CMP_NGE_UQ>(d2, _mm256_mul_pd(rsum, rsum));
                 let dist = _mm256_sqrt_pd(d2);
                 let overlap = _mm256_sub_pd(dist, rsum);
-                Geometry {
-                    n: map(d, _mm256_div_pd(k.one, dist), |a, b| _mm256_mul_pd(a, b)),
-                    overlap,
-                    factor: _mm256_add_pd(k.one, _mm256_div_pd(overlap, rsum)),
-                    ri,
-                    rj,
-                    touching,
-                }
+                self.n = map(d, _mm256_div_pd(k.one, dist), |a, b| _mm256_mul_pd(a, b));
+                self.overlap = overlap;
+                self.factor = _mm256_add_pd(k.one, _mm256_div_pd(overlap, rsum));
+                self.ri = ri;
+                self.rj = rj;
             }
-        }
 
-        /// What a group of 4 pairs writes: the spring and the load's parts.
-        pub(super) struct Output {
-            force: V3,
-            moment: V3,
-            normal: __m256d,
-            s: V3,
-        }
-
-        impl Output {
+            /// `tangent_rotate` of the springs at `spring`: each projected on
+            /// the tangent plane and scaled back to its length; kept if of
+            /// length 0, zero if along the normal.
             #[inline(always)]
-            pub(super) unsafe fn zero(k: &Splat) -> Self {
+            unsafe fn turn(&mut self, k: &Splat, spring: *const Tangent) {
+                let (n, mul) = (self.n, |a, b| _mm256_mul_pd(a, b));
+                let s = gather(spring as *const f64, [0, 1, 2, 3]);
+                let len2 = dot(s, s);
+                let p = map2(s, map(n, dot(n, s), mul), |a, b| _mm256_sub_pd(a, b));
+                let p2 = dot(p, p);
+                let scaled = map(p, _mm256_sqrt_pd(_mm256_div_pd(len2, p2)), mul);
+                let keep = _mm256_cmp_pd::<_CMP_EQ_OQ>(len2, k.zero);
+                let flat = _mm256_cmp_pd::<_CMP_GT_OQ>(p2, k.zero);
+                self.s = map2(map(scaled, flat, |a, m| _mm256_and_pd(m, a)), s, |a, b| {
+                    _mm256_blendv_pd(a, b, keep)
+                });
+            }
+
+            /// Open lanes: zero force, spring and normal force.
+            #[inline(always)]
+            unsafe fn clear(&mut self, k: &Splat) {
                 let z = [k.zero; 3];
-                Output {
-                    force: z,
-                    moment: z,
-                    normal: k.zero,
-                    s: z,
-                }
+                (self.codes, self.normal) = (0, k.zero);
+                (self.force, self.moment, self.s) = (z, z, z);
+            }
+
+            /// Velocities, F_n and the trial F_t; the law's decisions.
+            #[inline(always)]
+            unsafe fn trial(&mut self, k: &Splat, g: &Grains) {
+                let add = |a, b| _mm256_add_pd(a, b);
+                let sub = |a, b| _mm256_sub_pd(a, b);
+                let mul = |a, b| _mm256_mul_pd(a, b);
+                let n = self.n;
+                let v = differences(g.velocity.as_ptr() as *const f64, self.i, self.j);
+                let omega = g.omega.as_ptr() as *const f64;
+                let spin = map2(
+                    map(gather(omega, self.i), self.ri, mul),
+                    map(gather(omega, self.j), self.rj, mul),
+                    add,
+                );
+                let overlap_rate = dot(v, n);
+                // [2.4]: (v - n (v . n)) (1 + D_n/(r_i + r_j)) - spin x n.
+                let rate = map2(
+                    map(map2(v, map(n, overlap_rate, mul), sub), self.factor, mul),
+                    cross(spin, n),
+                    sub,
+                );
+                let fn_trial = sub(mul(k.neg_kn, self.overlap), mul(k.gamma_n, overlap_rate));
+                self.normal = k.clamp(fn_trial);
+                self.s = map2(self.s, map(rate, k.dt, mul), add);
+                self.damp = map(rate, k.gamma_t, mul);
+                self.trial = map2(map(self.s, k.kt, mul), self.damp, |a, b| k.neg(add(a, b)));
+                self.trial2 = dot(self.trial, self.trial);
+                self.cap = mul(k.mu, self.normal);
+                (self.sliding, self.codes) = k.decide(self.trial2, self.cap, self.touching);
+            }
+
+            /// Capped lanes, blended in without a branch (the lanes that
+            /// slide change from group to group): the trial force scaled to
+            /// the cap, and the spring shortened to match. Then the loads.
+            #[inline(always)]
+            unsafe fn cap(&mut self, k: &Splat) {
+                let (n, touching, sliding) = (self.n, self.touching, self.sliding);
+                let mul = |a, b| _mm256_mul_pd(a, b);
+                let ratio = _mm256_div_pd(self.cap, _mm256_sqrt_pd(self.trial2));
+                let capped = map(self.trial, ratio, mul);
+                let shortened = map2(capped, self.damp, |a, b| {
+                    _mm256_div_pd(k.neg(_mm256_add_pd(a, b)), k.kt)
+                });
+                let blend = |a, b| _mm256_blendv_pd(a, b, sliding);
+                let ft = map2(self.trial, capped, blend);
+                // Open lanes: zero force, spring and normal force.
+                let open = |a: V3| map(a, touching, |a, m| _mm256_and_pd(m, a));
+                self.s = open(map2(self.s, shortened, blend));
+                self.normal = _mm256_and_pd(touching, self.normal);
+                self.force = open(map2(map(n, self.normal, mul), ft, |a, b| {
+                    _mm256_add_pd(a, b)
+                }));
+                self.moment = open(cross(n, ft));
             }
 
             /// Store the 4 springs at `spring` and the 4 loads at `load`.
             #[inline(always)]
-            pub(super) unsafe fn store(self, spring: *mut Tangent, load: *mut PairLoad) {
+            pub(super) unsafe fn store(&self, spring: *mut Tangent, load: *mut PairLoad) {
                 let z = _mm256_setzero_pd();
                 // Rows of 3 springs, each stored whole with a lane to spare
                 // that the next row overwrites; the last row masked.
@@ -1064,76 +1195,6 @@ mod avx2 {
                     _mm256_store_pd(out.add(8 * l + 4), b[l]);
                 }
             }
-        }
-
-        /// The second pass for 4 pairs with springs at `spring`: the output
-        /// and the status codes. Indices in range.
-        #[inline(always)]
-        pub(super) unsafe fn forces(
-            k: &Splat,
-            g: &Grains,
-            geo: &Geometry,
-            i: [usize; 4],
-            j: [usize; 4],
-            spring: *const Tangent,
-        ) -> (Output, u32) {
-            let add = |a, b| _mm256_add_pd(a, b);
-            let sub = |a, b| _mm256_sub_pd(a, b);
-            let mul = |a, b| _mm256_mul_pd(a, b);
-            let touching = geo.touching;
-            let n = geo.n;
-            let v = differences(g.velocity.as_ptr() as *const f64, i, j);
-            let omega = g.omega.as_ptr() as *const f64;
-            let spin = map2(
-                map(gather(omega, i), geo.ri, mul),
-                map(gather(omega, j), geo.rj, mul),
-                add,
-            );
-            let overlap_rate = dot(v, n);
-            // [2.4]: (v - n (v . n)) (1 + D_n/(r_i + r_j)) - spin x n.
-            let rate = map2(
-                map(map2(v, map(n, overlap_rate, mul), sub), geo.factor, mul),
-                cross(spin, n),
-                sub,
-            );
-            let fn_trial = sub(mul(k.neg_kn, geo.overlap), mul(k.gamma_n, overlap_rate));
-            let normal = k.clamp(fn_trial);
-            // `tangent_rotate`: the spring projected on the tangent plane and
-            // scaled back to its length; kept if of length 0, zero if normal.
-            let s0 = gather(spring as *const f64, [0, 1, 2, 3]);
-            let len2 = dot(s0, s0);
-            let p = map2(s0, map(n, dot(n, s0), mul), sub);
-            let p2 = dot(p, p);
-            let scaled = map(p, _mm256_sqrt_pd(_mm256_div_pd(len2, p2)), mul);
-            let keep = _mm256_cmp_pd::<_CMP_EQ_OQ>(len2, k.zero);
-            let flat = _mm256_cmp_pd::<_CMP_GT_OQ>(p2, k.zero);
-            let turned = map2(map(scaled, flat, |a, m| _mm256_and_pd(m, a)), s0, |a, b| {
-                _mm256_blendv_pd(a, b, keep)
-            });
-            let s = map2(turned, map(rate, k.dt, mul), add);
-            let damp = map(rate, k.gamma_t, mul);
-            let trial = map2(map(s, k.kt, mul), damp, |a, b| k.neg(add(a, b)));
-            let trial2 = dot(trial, trial);
-            let cap = mul(k.mu, normal);
-            let (sliding, codes) = k.decide(trial2, cap, touching);
-            // Capped lanes, blended in without a branch (the lanes that
-            // slide change from group to group): the trial force scaled to
-            // the cap, and the spring shortened to match.
-            let capped = map(trial, _mm256_div_pd(cap, _mm256_sqrt_pd(trial2)), mul);
-            let shortened = map2(capped, damp, |a, b| _mm256_div_pd(k.neg(add(a, b)), k.kt));
-            let blend = |a, b| _mm256_blendv_pd(a, b, sliding);
-            let ft = map2(trial, capped, blend);
-            let s = map2(s, shortened, blend);
-            // Open lanes: zero force, spring and normal force.
-            let open = |a: V3| map(a, touching, |a, m| _mm256_and_pd(m, a));
-            let normal = _mm256_and_pd(touching, normal);
-            let out = Output {
-                force: open(map2(map(n, normal, mul), ft, add)),
-                moment: open(cross(n, ft)),
-                normal,
-                s: open(s),
-            };
-            (out, codes)
         }
     }
 }
