@@ -1177,13 +1177,15 @@ mod avx2 {
             pub(super) unsafe fn store(&self, spring: *mut Tangent, load: *mut PairLoad) {
                 let z = _mm256_setzero_pd();
                 // Rows of 3 springs, each stored whole with a lane to spare
-                // that the next row overwrites; the last row masked.
+                // that the next row overwrites; the last row in two parts (a
+                // masked store is slow on AMD).
                 let s = transpose([self.s[0], self.s[1], self.s[2], z]);
                 let out = spring as *mut f64;
                 for (l, row) in s.iter().enumerate().take(3) {
                     _mm256_storeu_pd(out.add(3 * l), *row);
                 }
-                _mm256_maskstore_pd(out.add(9), xyz(), s[3]);
+                _mm_storeu_pd(out.add(9), _mm256_castpd256_pd128(s[3]));
+                _mm_store_sd(out.add(11), _mm256_extractf128_pd::<1>(s[3]));
                 // A 3D `PairLoad` is (force, moment, normal force, padding):
                 // two rows of 4 per pair, 32-byte aligned.
                 let [f, m] = [self.force, self.moment];
