@@ -507,8 +507,9 @@ mod avx512 {
     }
 }
 
-/// The AVX2 kernel: one driver (batches, status codes, transitions) over a
-/// lane-wise geometry pass and force pass per dimension.
+/// The AVX2 kernel: one driver (batches, status codes, transitions) over
+/// each dimension's lane-wise passes (2D: geometry, forces; 3D: geometry,
+/// the spring's turn, the trial force, the Coulomb cap).
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
     use super::{Coefficients, Grains};
