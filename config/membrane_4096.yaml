@@ -8,9 +8,9 @@
 # (friction off) before loading from t = 0; flat sides bulge under a
 # membrane first. The analyzer's stiffness matrix includes the
 # membranes (Walls.membrane_*: a string of tension k_mem per side).
-# k_mem = 0.67 (model.md) confines harder than the walls: each membrane pushes
-# its side in with 2 k_mem = 1.34 where a wall pushes with f0 = 0.8, so sigma_d < 0 at the
-# start (README, membranes); k_mem ~ 0.4 would start isotropic.
+# sigma_x and sigma_y are the virial of the forces on the grains: the
+# membranes confine about equally in x and y (2 k_mem each way), f_y adds
+# to y (README, membranes).
 # ROS 2 params file: simulator --ros-args --params-file config/membrane_4096.yaml
 simulator:
   ros__parameters:

@@ -68,10 +68,18 @@
 //! left chain up and the right chain down) over their mean height, plus the
 //! mean diameter of the chain grains (the chains run through centres); the
 //! inward force of each side is the sum of its membrane forces' x
-//! components, so sigma_x = (f_left + f_right)/2 / L_y. Every vertex of the
-//! taut chain being convex, the sum telescopes to k_mem (n_end - n_start):
-//! 2 k_mem cos(theta) with theta the small angle of the end segments to the
-//! walls, whatever N.
+//! components. Every vertex of the taut chain being convex, the sum
+//! telescopes to k_mem (n_end - n_start): 2 k_mem cos(theta) with theta the
+//! small angle of the end segments to the walls, whatever N. The stresses
+//! are the virial of the membrane forces ([`Membrane::stress`]): sigma_x
+//! about that push over L_y, times (L_x - d)/L_x (it acts at the chain
+//! grains' centres, d a diameter inside the edge); sigma_y the walls' f_y /
+//! L_x plus the membranes' vertical push, about 2 k_mem / L_x: where a chain
+//! turns towards its fixed end it presses its grains towards the wall. So
+//! the membranes confine about equally in x and y and the walls' f_y adds to
+//! y; sigma_x = 2 k_mem / L_y alone against f_y / L_x would read as an
+//! over-confinement that is not there (the packing flattens under
+//! membranes, it does not stretch).
 
 use crate::contacts::ContactSet;
 use crate::grains::GrainSet;
@@ -246,6 +254,29 @@ impl Membrane {
     /// (along +x on the left, -x on the right).
     pub fn inward_force(&self) -> [f64; 2] {
         [self.side_force[0][0], -self.side_force[1][0]]
+    }
+
+    /// The membranes' part of the sample's mean stress, per axis: the
+    /// virial of their forces on the grains, -sum_i (x_i - c) F_i / area,
+    /// with `c` the midpoint of the fixed ends (the stress of forces on a
+    /// body in balance, compression positive). Besides the inward push on
+    /// the sides (2 k_mem per membrane, sigma_x), a membrane presses the
+    /// grains where it turns to its fixed ends towards the walls: about
+    /// k_mem each through any horizontal section, a vertical load that the
+    /// walls' force alone does not show.
+    pub fn stress(&self, position: &[Vector], walls: &WallSet, area: f64) -> [f64; 2] {
+        let [bottom, top] = anchors(walls);
+        let c = (bottom + top) * 0.5;
+        let mut virial = [0.0; 2];
+        for chain in &self.taut {
+            for &i in chain {
+                let (x, f) = (position[i as usize] - c, self.force[i as usize]);
+                for (a, v) in virial.iter_mut().enumerate() {
+                    *v -= x[a] * f[a];
+                }
+            }
+        }
+        virial.map(|v| v / area)
     }
 
     /// Number of grains on the chains.

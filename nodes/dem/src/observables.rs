@@ -48,7 +48,8 @@ pub struct Observables {
     /// the membranes under membranes).
     pub length: [f64; DIM],
     /// Normal stresses: force on the walls of an axis over the box
-    /// cross-section, sigma_x = f_x / L_y, sigma_y = f_y / L_x (2D).
+    /// cross-section, sigma_x = f_x / L_y, sigma_y = f_y / L_x (2D); under
+    /// membranes, plus the virial of their forces ([`crate::membrane::Membrane::stress`]).
     pub stress: [f64; DIM],
     /// sigma_d = sigma_y - sigma_x [5.2]; 3D: sigma_z - (sigma_x + sigma_y)/2.
     pub deviatoric_stress: f64,
@@ -153,11 +154,19 @@ impl Observables {
         if let Some(m) = sim.membrane() {
             applied_force[..2].copy_from_slice(&m.inward_force());
         }
-        let stress: [f64; DIM] = std::array::from_fn(|a| {
+        let mut stress: [f64; DIM] = std::array::from_fn(|a| {
             let f = 0.5 * (applied_force[2 * a] + applied_force[2 * a + 1]);
             let section: f64 = (0..DIM).filter(|&b| b != a).map(|b| length[b]).product();
             f / section
         });
+        if let Some(m) = sim.membrane() {
+            // Under membranes, the virial of their forces: sigma_x all of
+            // it (the side walls are frozen), sigma_y the walls' f_y / L_x
+            // plus the membranes' vertical push.
+            let s = m.stress(&g.position, w, length.iter().product());
+            stress[0] = s[0];
+            stress[1] += s[1];
+        }
         let lateral = stress[..DIM - 1].iter().sum::<f64>() / (DIM - 1) as f64;
 
         let mut kinetic_translational = 0.0;

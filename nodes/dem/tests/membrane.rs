@@ -271,6 +271,7 @@ fn chains_of_a_disk_are_its_convex_hull_sides() {
 #[test]
 fn total_membrane_force_does_not_depend_on_n() {
     let mut totals = Vec::new();
+    let mut shares: Vec<(f64, f64)> = Vec::new();
     for n in [256, 1024, 4096] {
         let params = SimParams {
             n,
@@ -297,6 +298,19 @@ fn total_membrane_force_does_not_depend_on_n() {
         for side in f {
             assert!((side / (2.0 * K_MEM) - 1.0).abs() < 0.01, "N = {n}: {f:?}");
         }
+        // The membranes' stress (virial): sideways their inward push over
+        // L_y times (L_x - d)/L_x, the push acting at the chain grains'
+        // centres; vertically a load of k_mem per membrane times the share
+        // of the height its chain spans (its turns towards the fixed ends
+        // press the end grains towards the walls). Both tend to the push
+        // 2 k_mem as the grains get smaller: a missing or doubled term, or
+        // a sign, fails this.
+        let l = sim.box_lengths();
+        let s = m.stress(p, &sim.walls, l[0] * l[1]);
+        let sideways = s[0] * l[1] / (0.5 * (f[0] + f[1]));
+        let vertical = s[1] * l[0] / (2.0 * K_MEM);
+        eprintln!("N = {n}: membrane stress {s:?}: sideways {sideways}, vertical {vertical}");
+        shares.push((sideways, vertical));
         totals.push(f[0] + f[1]);
         eprintln!(
             "N = {n}: inward force {f:?}, {} chain grains",
@@ -307,6 +321,12 @@ fn total_membrane_force_does_not_depend_on_n() {
         .iter()
         .fold((f64::INFINITY, 0.0f64), |(a, b), &t| (a.min(t), b.max(t)));
     assert!(hi - lo < 0.01 * lo, "{totals:?}");
+    for w in shares.windows(2) {
+        assert!(w[0].0 < w[1].0 && w[0].1 < w[1].1, "{shares:?}");
+    }
+    let (sideways, vertical) = shares[shares.len() - 1];
+    assert!(sideways > 0.97 && sideways <= 1.0, "{shares:?}");
+    assert!(vertical > 0.94 && vertical <= 1.0, "{shares:?}");
 }
 
 /// A short preparation (a violent gas, many rebuilds), then loading under
@@ -439,6 +459,11 @@ fn membranes_keep_a_loaded_packing_confined() {
         );
         assert_eq!(o.contact_force[..2], [0.0, 0.0]);
         assert!(o.stress[0] > 0.0 && o.applied_force[0] > K_MEM);
+        // sigma_y holds the membranes' vertical push besides the walls'
+        // f_y: up to 2 k_mem, less the share of the height the chains miss.
+        let walls_part = 0.5 * (o.applied_force[2] + o.applied_force[3]) / o.length[0];
+        let push = (o.stress[1] - walls_part) * o.length[0];
+        assert!(push > K_MEM && push <= 2.0 * K_MEM, "vertical push {push}");
     }
     assert!(sim.contacts.rebuilds > rebuilds, "chains never renewed");
     eprintln!("worst escape {worst} radii");
