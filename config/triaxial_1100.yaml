@@ -5,10 +5,11 @@
 #   scripts/run.sh config/triaxial_1100.yaml
 # Units are model units (shared/model.md sec. 1), in 3D: force p L^2,
 # mass rho L^3, time T = L sqrt(rho/p).
-# Not run to failure yet. Measured on a shared 2-core machine: dt = 2.9e-6,
-# ~2.6e3 steps/s with 2 threads (134 s per T at the start of the
-# preparation), so the preparation takes ~2 h and the loading to failure
-# (~70 T, as at N = 94) ~3 h more.
+# Not run to failure yet. Measured on a shared 2-core machine before the 3D
+# AVX2 pair kernel: dt = 2.9e-6, ~2.6e3 steps/s with 2 threads (134 s per T
+# at the start of the preparation), so the preparation took ~2 h and the
+# loading to failure (~70 T, as at N = 94) ~3 h more; the kernel (session 7)
+# makes a 3D step ~1.44x faster on one thread (~3.5 h in all).
 simulator:
   ros__parameters:
     dim: 3
