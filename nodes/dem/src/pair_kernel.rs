@@ -131,9 +131,9 @@ pub(crate) fn pair_forces(c: &Coefficients, g: Grains, p: Pairs, tr: &mut Transi
 }
 
 /// The leading pairs done by a SIMD kernel (the caller does the rest):
-/// AVX-512 where the CPU has it, else AVX2. Slice lengths as checked by
-/// [`pair_forces`], at least one grain.
-#[cfg(all(target_arch = "x86_64", feature = "dim2"))]
+/// AVX-512 (2D only) where the CPU has it, else AVX2. Slice lengths as
+/// checked by [`pair_forces`], at least one grain.
+#[cfg(target_arch = "x86_64")]
 fn simd_pair_forces(
     c: &Coefficients,
     g: &Grains,
@@ -143,34 +143,14 @@ fn simd_pair_forces(
     load: &mut [PairLoad],
     tr: &mut Transitions,
 ) -> usize {
+    #[cfg(feature = "dim2")]
     if g.radius.len() < (i32::MAX / 2) as usize && simd_available() {
         // SAFETY: the CPU has the features (checked above); slice lengths are
         // checked by the caller and indices are clamped inside.
-        unsafe { avx512::pair_forces(c, g, pairs, spring, status, load, tr) }
-    } else if avx2_available() {
-        // SAFETY: the CPU has AVX2 (checked above); as above.
-        unsafe { avx2::pair_forces(c, g, pairs, spring, status, load, tr) }
-    } else {
-        0
+        return unsafe { avx512::pair_forces(c, g, pairs, spring, status, load, tr) };
     }
-}
-
-/// The leading pairs done by the AVX2 kernel where the CPU has it (the
-/// caller does the rest). Slice lengths as checked by [`pair_forces`], at
-/// least one grain.
-#[cfg(all(target_arch = "x86_64", feature = "dim3"))]
-fn simd_pair_forces(
-    c: &Coefficients,
-    g: &Grains,
-    pairs: &[[u32; 2]],
-    spring: &mut [Tangent],
-    status: &mut [ContactStatus],
-    load: &mut [PairLoad],
-    tr: &mut Transitions,
-) -> usize {
     if avx2_available() {
-        // SAFETY: the CPU has AVX2 (checked above); slice lengths are checked
-        // by the caller and indices are clamped inside.
+        // SAFETY: the CPU has AVX2 (checked above); as above.
         unsafe { avx2::pair_forces(c, g, pairs, spring, status, load, tr) }
     } else {
         0
