@@ -141,13 +141,7 @@ class RefDEM:
             li, lj = self.r[i] - 0.5 * delta, self.r[j] - 0.5 * delta
         tq = np.zeros(len(self.r))
         np.add.at(tq, i, -li * ft); np.add.at(tq, j, -lj * ft)
-        # frictionless walls: x_lo, x_hi, y_lo, y_hi with inward normals
-        for k, (axis, sgn) in enumerate(((0, 1), (0, -1), (1, 1), (1, -1))):
-            dist = sgn * (self.x[:, axis] - self.walls[k])
-            ov = self.r - dist
-            vnw = sgn * v[:, axis]
-            fw = np.where(ov > 0, np.maximum(0.0, self.kn * ov - self.gn * vnw), 0.0)
-            f[:, axis] += sgn * fw
+        self._walls(f, v)
         return f, tq
 
     def _turn_springs(self, touch, n, fn):
