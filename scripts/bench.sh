@@ -21,7 +21,12 @@
 #      --time 0.02`, as in 3D below: plain copies are not at rest).
 #      --prepare-max N and --t-start T change that (e.g. --prepare-max 1024
 #      --t-start -5: a shorter protocol at 1024);
-#   2. `dem bench` at 1 and 2 threads (mu from the file, walls pushed with f0);
+#   2. `dem bench` at 1 and 2 threads (mu from the file, walls pushed with f0),
+#      and two 1-thread copies at once, one pinned to each core: how fast
+#      each core runs while the other is busy too, so the best speedup two
+#      threads could get on this host at this time (on a shared VM the host
+#      slows both vCPUs when both run: 8-17 % seen here). The table quotes
+#      the 2-thread speedup against that ceiling;
 #   3. the same packing as a LAMMPS data file, LAMMPS serial (1 process) and,
 #      when LAMMPS is an MPI build and mpirun exists, 2 MPI ranks; LAMMPS's own
 #      "Loop time of X on P procs for K steps" gives the time
@@ -53,7 +58,8 @@
 # Steps: one short calibration run of each code, then K steps so that the
 # fastest configuration takes about S seconds (default 2.5) -- the slowest is
 # then longer; K is capped so that no run exceeds ~12 s. Each measurement is
-# the best of R runs (default 2): the machine is shared, other jobs only ever
+# the best of R runs (default 2; the engine's three kinds interleaved in each
+# round): the machine is shared, other jobs only ever
 # make a run slower. The load average is printed: figures taken under load
 # are not comparable. Prints figures only, no pass/fail. Both codes report
 # the touching grain pairs at the first and last timed step and the grains'
@@ -90,7 +96,7 @@ while [ $# -gt 0 ]; do
         --t-start-3d) T_START_3D="$2"; shift 2 ;;
         --no-3d) SIZES_3D=""; shift ;;
         --no-2d) SIZES=""; shift ;;
-        -h|--help) sed -n 2,61p "$0"; exit 0 ;;
+        -h|--help) sed -n 2,69p "$0"; exit 0 ;;
         *) echo "unknown option $1" >&2; exit 2 ;;
     esac
 done
@@ -108,6 +114,10 @@ if [ -z "${DEM_NO_BUILD:-}" ]; then
 fi
 [ -x "$DEM" ] || { echo "no engine binary at $DEM" >&2; exit 1; }
 
+# two copies at once need two cores and taskset
+COPIES=0
+if [ "$(nproc)" -ge 2 ] && command -v taskset >/dev/null; then COPIES=1; fi
+
 MPI_OK=0
 if command -v mpirun >/dev/null && ldd "$LMP" | grep -q libmpi; then MPI_OK=1; fi
 
@@ -116,22 +126,46 @@ RESULTS="$OUT/results.jsonl"
 echo "LAMMPS: $LMP ($("$LMP" -h | sed -n 's/^Large-scale.* - \(.*\)$/\1/p' | head -1)), MPI ranks: $([ $MPI_OK = 1 ] && echo '1 and 2' || echo '1 only')"
 echo "engine: $DEM;  cores: $(nproc);  load average at start: $(cut -d' ' -f1-3 /proc/loadavg)"
 
-# best_of R cmd...: run cmd R times, keep the JSON line with the smallest "seconds"
-best_of() {
-    local r="$1"; shift
-    local best=""
-    for _ in $(seq "$r"); do
-        local line
-        line="$("$@" | tail -1)"
-        best="$(python3 - "$best" "$line" <<'EOF'
+# better A B: of two JSON lines, the one with the smaller "seconds" (A may be empty)
+better() {
+    python3 - "$1" "$2" <<'EOF'
 import json, sys
 a, b = sys.argv[1], sys.argv[2]
 if not a: print(b)
 else: print(a if json.loads(a)["seconds"] <= json.loads(b)["seconds"] else b)
 EOF
-)"
+}
+
+# best_of R cmd...: run cmd R times, keep the JSON line with the smallest "seconds"
+best_of() {
+    local r="$1"; shift
+    local best=""
+    for _ in $(seq "$r"); do
+        best="$(better "$best" "$("$@" | tail -1)")"
     done
     echo "$best"
+}
+
+# two_copies PACK K: two 1-thread engine runs at once, one pinned to each of
+# the first two cores; one JSON line: "seconds" the slower copy's, the ns per
+# particle-step their mean ("copies": each). What two threads could reach if
+# they shared nothing: the host's own limit on running both cores at once
+# (shared caches, memory, and on a VM the host's placement of the vCPUs).
+two_copies() {
+    local a b
+    a="$(mktemp)"; b="$(mktemp)"
+    taskset -c 0 "$DEM" bench --packing "$1" --steps "$2" --threads 1 | tail -1 > "$a" &
+    taskset -c 1 "$DEM" bench --packing "$1" --steps "$2" --threads 1 | tail -1 > "$b"
+    wait
+    python3 - "$a" "$b" <<'EOF'
+import json, sys
+r = [json.load(open(f)) for f in sys.argv[1:]]
+ns = [x["ns_per_particle_step"] for x in r]
+out = dict(r[0], seconds=max(x["seconds"] for x in r), copies=ns,
+           ns_per_particle_step=sum(ns) / len(ns))
+print(json.dumps(out))
+EOF
+    rm -f "$a" "$b"
 }
 
 json_get() { python3 -c "import json,sys; print(json.loads(sys.argv[1])[sys.argv[2]])" "$1" "$2"; }
@@ -211,12 +245,23 @@ print(max(k0, int(k)))
 EOF
 )
     echo "${dim}D N=$N: $K steps"
-    local TH P line PROCS
-    for TH in 1 2; do
-        line="$(best_of "$REPEAT" "$DEM" bench --packing "$PACK" --steps "$K" --threads "$TH")"
-        echo "{\"code\":\"engine\",\"dim\":$dim,\"par\":$TH,\"run\":$line}" >> "$RESULTS"
-        echo "  engine $TH thread(s): $line"
+    local P line PROCS r b1="" b2="" bc=""
+    # 1 thread, 2 threads and two 1-thread copies at once, interleaved in
+    # each round (the host's speed drifts from minute to minute), best of
+    # each kept
+    for r in $(seq "$REPEAT"); do
+        b1="$(better "$b1" "$("$DEM" bench --packing "$PACK" --steps "$K" --threads 1 | tail -1)")"
+        b2="$(better "$b2" "$("$DEM" bench --packing "$PACK" --steps "$K" --threads 2 | tail -1)")"
+        [ "$COPIES" = 1 ] && bc="$(better "$bc" "$(two_copies "$PACK" "$K")")"
     done
+    echo "{\"code\":\"engine\",\"dim\":$dim,\"par\":1,\"run\":$b1}" >> "$RESULTS"
+    echo "  engine 1 thread:  $b1"
+    echo "{\"code\":\"engine\",\"dim\":$dim,\"par\":2,\"run\":$b2}" >> "$RESULTS"
+    echo "  engine 2 threads: $b2"
+    if [ "$COPIES" = 1 ]; then
+        echo "{\"code\":\"engine\",\"dim\":$dim,\"par\":\"copies\",\"run\":$bc}" >> "$RESULTS"
+        echo "  engine, two 1-thread copies at once: $bc"
+    fi
     if [ "$RUN_LAMMPS" = 1 ]; then
         PROCS="1"; [ "$MPI_OK" = 1 ] && PROCS="1 2"
         for P in $PROCS; do
@@ -246,19 +291,27 @@ def f(x, fmt="{:.1f}"):
 print()
 print("ns per particle-step (lower is better); engine = granular-dem `dem bench`, "
       "LAMMPS = gran/hooke/history, serial / 2 MPI ranks")
-hdr = f"{'dim':>3} {'N':>7} {'steps':>7} {'eng 1T':>8} {'eng 2T':>8} {'speedup':>8} {'LMP 1P':>8} {'LMP 2P':>8} {'eng1/LMP1':>10} {'eng2/LMP2':>10}"
+hdr = (f"{'dim':>3} {'N':>7} {'steps':>7} {'eng 1T':>8} {'eng 2T':>8} {'speedup':>8} {'2 copies':>9} "
+       f"{'ceiling':>8} {'eff':>5} {'LMP 1P':>8} {'LMP 2P':>8} {'eng1/LMP1':>10} {'eng2/LMP2':>10}")
 print(hdr); print("-" * len(hdr))
 for dim, n in sorted(by):
     d = by[(dim, n)]
     g = lambda k: d[k]["ns_per_particle_step"] if k in d else None
     e1, e2, l1, l2 = g(("engine", 1)), g(("engine", 2)), g(("lammps", 1)), g(("lammps", 2))
+    c = g(("engine", "copies"))
     steps = d.get(("engine", 1), d.get(("lammps", 1), {})).get("steps", "-")
     sp = e1 / e2 if e1 and e2 else None
+    ceil = 2 * e1 / c if e1 and c else None
+    eff = sp / ceil if sp and ceil else None
     r1 = e1 / l1 if e1 and l1 else None
     r2 = e2 / l2 if e2 and l2 else None
-    print(f"{dim:>3} {n:>7} {steps:>7} {f(e1):>8} {f(e2):>8} {f(sp, '{:.2f}'):>8} {f(l1):>8} {f(l2):>8} "
+    print(f"{dim:>3} {n:>7} {steps:>7} {f(e1):>8} {f(e2):>8} {f(sp, '{:.2f}'):>8} {f(c):>9} "
+          f"{f(ceil, '{:.2f}'):>8} {f(eff, '{:.2f}'):>5} {f(l1):>8} {f(l2):>8} "
           f"{f(r1, '{:.2f}'):>10} {f(r2, '{:.2f}'):>10}")
-print("(speedup = engine 1 thread / 2 threads; ratio < 1: the engine is faster than LAMMPS)")
+print("(speedup = engine 1 thread / 2 threads; 2 copies = ns per particle-step of each of two\n"
+      " 1-thread runs at once, one per core; ceiling = 2 x eng 1T / 2 copies, the speedup two\n"
+      " threads sharing nothing would get on this host now; eff = speedup / ceiling;\n"
+      " ratio < 1: the engine is faster than LAMMPS)")
 print()
 print("same packing, same dynamics? touching grain pairs at the first / last timed step, "
       "grains' kinetic energy at the end (serial runs)")
