@@ -49,6 +49,10 @@ pub(crate) enum Command {
         t_start: Option<f64>,
         #[arg(long, default_value_t = 1)]
         threads: usize,
+        /// A progress line (JSON) on stderr every this many wall seconds;
+        /// 0: none. The result does not depend on it.
+        #[arg(long, default_value_t = 60.0)]
+        progress: f64,
     },
     /// Time K steps from a packing (2D or 3D, from the file), walls pushed with f0; prints one JSON line.
     Bench {

@@ -4,9 +4,9 @@
 
 use super::dem::failure::FailureDetector;
 use super::dem::math::{ang_components, tangent_of, DIM, N_WALLS};
-use super::dem::observables::{Observables, TIMESERIES_COLUMNS};
+use super::dem::observables::{grain_kinetic_energy, Observables, TIMESERIES_COLUMNS};
 use super::dem::packing::PackingFile;
-use super::dem::preparation::{prepare, settle as settle_under};
+use super::dem::preparation::{self, settle as settle_under};
 use super::dem::protocol::LoadingProtocol;
 use super::dem::{Boundary, SimParams, Simulation, WallId};
 use crate::{Command, SKIN_FACTOR};
@@ -27,6 +27,7 @@ pub fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
             out,
             t_start,
             threads,
+            progress,
             ..
         } => {
             let mut params = SimParams {
@@ -40,7 +41,27 @@ pub fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
                 params.preparation.t_global_end = t * 0.8;
             }
             let start = Instant::now();
-            let (sim, report) = prepare(&params)?;
+            let (sim, report) = preparation::start(&params)?;
+            let t_start = sim.time();
+            let mut last = start;
+            // Chunks of 1e4 steps: the progress check costs nothing next to
+            // them, and the chunking does not change the result.
+            let (sim, report) = preparation::finish(&params, sim, report, 10_000, |sim| {
+                if progress > 0.0 && last.elapsed().as_secs_f64() >= progress {
+                    last = Instant::now();
+                    let wall = start.elapsed().as_secs_f64();
+                    let done = (sim.time() - t_start) / -t_start;
+                    eprintln!(
+                        "{}",
+                        json!({"t": sim.time(), "steps": sim.step_count(), "done": done,
+                               "wall_s": wall, "steps_per_s": sim.step_count() as f64 / wall,
+                               "kinetic_energy": grain_kinetic_energy(&sim.grains),
+                               "box": (0..DIM).map(|a| sim.walls.length(a)).collect::<Vec<_>>()})
+                    );
+                }
+                true
+            })
+            .expect("progress never stops it");
             let o = Observables::measure(&sim, &sim.origin_box());
             PackingFile::of(&sim, params.mu, params.f0, params.density).write(&out)?;
             let summary = json!({
@@ -180,7 +201,7 @@ pub fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
                         threads,
                         ..Default::default()
                     };
-                    (prepare(&params)?.0, params)
+                    (preparation::prepare(&params)?.0, params)
                 }
             };
             let n = params.n;
