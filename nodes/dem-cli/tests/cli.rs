@@ -280,3 +280,50 @@ fn bad_packing_dimension_is_rejected() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("dim 4"));
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// `prepare --progress` prints JSON progress lines on stderr, t rising to
+/// 0, and writes the same packing, byte for byte, as a silent run.
+#[test]
+fn prepare_progress_does_not_change_the_packing() {
+    let dir = std::env::temp_dir().join(format!("dem-cli-progress-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let prepare = |progress: &str, name: &str| {
+        let path = dir.join(name);
+        let out = dem()
+            .args(["prepare", "--n", "16", "--seed", "5", "--t-start", "-2"])
+            .args(["--progress", progress])
+            .arg("--out")
+            .arg(&path)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        (std::fs::read(&path).unwrap(), out.stderr)
+    };
+    let (silent, quiet_err) = prepare("0", "silent.json");
+    // Any positive period: a line after every chunk of steps.
+    let (loud, err) = prepare("1e-9", "loud.json");
+    assert!(
+        quiet_err.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&quiet_err)
+    );
+    assert_eq!(silent, loud, "the packing depends on --progress");
+    let times: Vec<f64> = String::from_utf8_lossy(&err)
+        .lines()
+        .map(|l| {
+            let v: serde_json::Value = serde_json::from_str(l).expect("a JSON line");
+            v["t"].as_f64().expect("t")
+        })
+        .collect();
+    assert!(times.len() >= 2, "progress lines: {}", times.len());
+    assert!(times.windows(2).all(|w| w[0] < w[1]), "{times:?}");
+    assert!(
+        times[0] > -2.0 && *times.last().unwrap() > -0.01,
+        "{times:?}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
