@@ -7,6 +7,16 @@ fn dem() -> Command {
     Command::new(env!("CARGO_BIN_EXE_dem"))
 }
 
+/// The stdout of a run that must succeed (else its stderr is the message).
+fn ok(out: std::process::Output) -> Vec<u8> {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out.stdout
+}
+
 /// Prepare a small packing (short preparation), load it under membranes for
 /// a few time units: the summary names the boundary and counts membrane
 /// grains, and L_x comes from the membranes (not the frozen side walls).
@@ -15,17 +25,12 @@ fn membrane_run_from_a_packing() {
     let dir = std::env::temp_dir().join(format!("dem-cli-membrane-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let packing = dir.join("packing.json");
-    let out = dem()
+    ok(dem()
         .args(["prepare", "--n", "16", "--seed", "3", "--t-start", "-2"])
         .arg("--out")
         .arg(&packing)
         .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+        .unwrap());
     let out = dem()
         .args([
             "run",
@@ -109,14 +114,6 @@ fn three_d_prepare_bench_trajectory_run() {
     let dir = std::env::temp_dir().join(format!("dem-cli-3d-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let packing = dir.join("packing3d.json");
-    let ok = |out: std::process::Output| {
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        out.stdout
-    };
     let summary: serde_json::Value = serde_json::from_slice(&ok(dem()
         .args([
             "prepare",
@@ -296,12 +293,9 @@ fn prepare_progress_does_not_change_the_packing() {
             .arg(&path)
             .output()
             .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        (std::fs::read(&path).unwrap(), out.stderr)
+        let stderr = out.stderr.clone();
+        ok(out);
+        (std::fs::read(&path).unwrap(), stderr)
     };
     let (silent, quiet_err) = prepare("0", "silent.json");
     // Any positive period: a line after every chunk of steps.
