@@ -5,17 +5,19 @@
 #   scripts/run.sh config/triaxial_1100.yaml
 # Units are model units (shared/model.md sec. 1), in 3D: force p L^2,
 # mass rho L^3, time T = L sqrt(rho/p).
-# Not run to failure yet. Measured on a shared 2-core machine before the 3D
-# AVX2 pair kernel: dt = 2.9e-6, ~2.6e3 steps/s with 2 threads (134 s per T
-# at the start of the preparation), so the preparation took ~2 h and the
-# loading to failure (~70 T, as at N = 94) ~3 h more; the kernel (session 7)
-# makes a 3D step ~1.44x faster on one thread (~3.5 h in all).
+# Run to failure (seed 1, docs/runs/triaxial_1100_s1/): f_fail/f0 = 2.453 at
+# t_fail = 91.6. dt = 2.9e-6. Preparation (t from -50) 1.72e7 steps, ~30 min
+# on one core with the 3D AVX2 kernel; best done once with
+# `dem prepare --dim 3 --n 1100 --seed 1 --out P` and loaded with
+# -p simulator.packing_file:=P. Loading to failure 3.3e7 steps, 1 h 2 min on
+# one thread (~9e3 steps/s; threads: 1 leaves the other core to the
+# analyzer's stiffness solves and DDS).
 simulator:
   ros__parameters:
     dim: 3
     n: 1100
     seed: 1
-    threads: 2
+    threads: 1
     sync_mode: lockstep
     control_period: 0.1
     observables_period: 0.1
