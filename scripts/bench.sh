@@ -168,6 +168,12 @@ EOF
     rm -f "$a" "$b"
 }
 
+# record CODE DIM PAR LABEL LINE: append a run to $RESULTS and print it
+record() {
+    echo "{\"code\":\"$1\",\"dim\":$2,\"par\":$3,\"run\":$5}" >> "$RESULTS"
+    echo "  $4 $5"
+}
+
 json_get() { python3 -c "import json,sys; print(json.loads(sys.argv[1])[sys.argv[2]])" "$1" "$2"; }
 
 # ensure_packing DIM N: the cached packing of N grains in DIM dimensions
@@ -254,20 +260,14 @@ EOF
         b2="$(better "$b2" "$("$DEM" bench --packing "$PACK" --steps "$K" --threads 2 | tail -1)")"
         [ "$COPIES" = 1 ] && bc="$(better "$bc" "$(two_copies "$PACK" "$K")")"
     done
-    echo "{\"code\":\"engine\",\"dim\":$dim,\"par\":1,\"run\":$b1}" >> "$RESULTS"
-    echo "  engine 1 thread:  $b1"
-    echo "{\"code\":\"engine\",\"dim\":$dim,\"par\":2,\"run\":$b2}" >> "$RESULTS"
-    echo "  engine 2 threads: $b2"
-    if [ "$COPIES" = 1 ]; then
-        echo "{\"code\":\"engine\",\"dim\":$dim,\"par\":\"copies\",\"run\":$bc}" >> "$RESULTS"
-        echo "  engine, two 1-thread copies at once: $bc"
-    fi
+    record engine "$dim" 1 "engine 1 thread: " "$b1"
+    record engine "$dim" 2 "engine 2 threads:" "$b2"
+    [ "$COPIES" = 1 ] && record engine "$dim" '"copies"' "engine, two 1-thread copies at once:" "$bc"
     if [ "$RUN_LAMMPS" = 1 ]; then
         PROCS="1"; [ "$MPI_OK" = 1 ] && PROCS="1 2"
         for P in $PROCS; do
             line="$(best_of "$REPEAT" python3 scripts/lammps/bench_lammps.py --packing "$PACK" --steps "$K" --procs "$P")"
-            echo "{\"code\":\"lammps\",\"dim\":$dim,\"par\":$P,\"run\":$line}" >> "$RESULTS"
-            echo "  LAMMPS $P rank(s):   $line"
+            record lammps "$dim" "$P" "LAMMPS $P rank(s):  " "$line"
         done
     fi
 }
