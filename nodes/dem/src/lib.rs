@@ -20,6 +20,7 @@ pub mod params;
 pub mod pool;
 pub mod preparation;
 pub mod protocol;
+mod seam;
 pub mod simulation;
 pub mod state;
 pub mod walls;

@@ -38,6 +38,7 @@ use crate::math::{
 use crate::membrane::{Boundary, Membrane};
 use crate::params::ParamError;
 use crate::pool::{split_range, SharedSlice, WorkerPool};
+use crate::seam::{prefetch, Share};
 use crate::walls::{ForceCommand, WallId, WallSet};
 
 /// Grains per block in the wall-force reduction: the partial sums of a
@@ -89,10 +90,12 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
 /// `entries[start[i]..start[i + 1]]` are the pairs where grain `i` is first,
 /// then those where it is second (flagged with [`SECOND`]), so the gather is
 /// one branch-free loop. Every entry is below `n_pairs` (checked when built).
+/// With them, each thread's share of the grains and pairs and its seams.
 #[derive(Clone, Debug, Default)]
 struct GatherSlots {
     start: Vec<u32>,
     entries: Vec<u32>,
+    shares: Vec<Share>,
     n_pairs: usize,
     /// `ContactSet::rebuilds` when built.
     rebuild: u64,
@@ -473,6 +476,7 @@ impl<L: ContactLaw> Simulation<L> {
             .entries
             .iter()
             .all(|&e| ((e & !SECOND) as usize) < n_pairs));
+        sl.shares = crate::seam::shares(n, BLOCK, self.pool.n_threads(), &c.pairs, &c.first_start);
         sl.n_pairs = n_pairs;
         sl.rebuild = c.rebuilds;
     }
@@ -531,7 +535,9 @@ impl<L: ContactLaw> Simulation<L> {
             for_pair_ranges(
                 &self.pool,
                 &mut self.contacts,
+                &self.slots.shares,
                 &mut self.transitions,
+                &grains,
                 |pairs, tr| crate::pair_kernel::pair_forces(&c, grains, pairs, tr, simd),
             );
             return;
@@ -551,10 +557,12 @@ impl<L: ContactLaw> Simulation<L> {
         let spring = SharedSlice::new(&mut c.spring);
         let status = SharedSlice::new(&mut c.status);
         let load = SharedSlice::new(&mut c.load);
+        let shares = &self.slots.shares;
+        assert!(shares.len() == nt && shares[nt - 1].pairs.end == n_pairs);
         let mut counts = vec![Transitions::default(); nt];
         let count_slots = SharedSlice::new(&mut counts);
         self.pool.run(|t| {
-            let r = split_range(n_pairs, nt, t);
+            let r = shares[t].pairs.clone();
             // SAFETY: each thread takes its own range of pairs.
             let (spring, status, load) = unsafe {
                 (
@@ -621,7 +629,6 @@ impl<L: ContactLaw> Simulation<L> {
     fn grain_forces(&mut self, kick: bool, drift: bool) -> bool {
         let n = self.grains.len();
         let nt = self.pool.n_threads();
-        let n_blocks = self.block_wall_force.len();
         let dt = self.dt;
         let half_dt = if kick { 0.5 * dt } else { 0.0 };
         let limit = self.half_skin_squared();
@@ -640,6 +647,7 @@ impl<L: ContactLaw> Simulation<L> {
         let membrane_force = self.membrane.as_ref().map(|m| m.force.as_slice());
         assert!(near.len() == n && reference.len() == n && slots.start.len() == n + 1);
         assert_eq!(slots.n_pairs, load.len());
+        assert!(slots.shares.len() == nt && slots.shares[nt - 1].grains.end == n);
         let position = SharedSlice::new(&mut g.position);
         let force = SharedSlice::new(&mut g.force);
         let torque = SharedSlice::new(&mut g.torque);
@@ -650,8 +658,9 @@ impl<L: ContactLaw> Simulation<L> {
         let mut counts = vec![([0u64; 2], false); nt];
         let count_slots = SharedSlice::new(&mut counts);
         self.pool.run(|t| {
-            let blocks = split_range(n_blocks, nt, t);
-            let r = blocks.start * BLOCK..(blocks.end * BLOCK).min(n);
+            let share = &slots.shares[t];
+            let r = share.grains.clone();
+            let blocks = r.start / BLOCK..r.end.div_ceil(BLOCK);
             // SAFETY: each thread takes its own blocks of grains and its own slot.
             let (position, force, torque, velocity, omega, touch, sums, slot) = unsafe {
                 (
@@ -665,11 +674,16 @@ impl<L: ContactLaw> Simulation<L> {
                     &mut count_slots.range(t..t + 1)[0],
                 )
             };
+            // Seam lines first (crate::seam): the pairs computed by other
+            // threads, and this thread's grains that they read, to be
+            // written here.
+            prefetch(load.as_ptr(), load.len(), 0, &share.foreign_pairs, false);
+            let grains = &share.exported_grains;
+            prefetch(position.as_ptr(), position.len(), r.start, grains, true);
+            prefetch(velocity.as_ptr(), velocity.len(), r.start, grains, true);
+            prefetch(omega.as_ptr(), omega.len(), r.start, grains, true);
             let mut wall_counts = [0u64; 2];
             let mut far = false;
-            for s in sums.iter_mut() {
-                *s = [0.0; N_WALLS];
-            }
             // Everything per grain sliced to this thread's range: indexed by
             // `k` with the bounds checks hoisted.
             let m0 = r.len();
@@ -703,6 +717,9 @@ impl<L: ContactLaw> Simulation<L> {
                 }
                 // Then, in the same order per grain, what else acts on it:
                 // membrane, walls (the few grains within reach of one), drag.
+                // The block's wall sums stay local until the block is done
+                // (the next block may be another thread's, on the same line).
+                let mut block_sum = [0.0; N_WALLS];
                 for k in chunk.clone() {
                     let candidates = near[k];
                     let old = touch[k];
@@ -720,16 +737,8 @@ impl<L: ContactLaw> Simulation<L> {
                     // registers here).
                     let mut bits = 0u8;
                     if candidates != 0 {
-                        (f, bits) = wall_contacts(
-                            law,
-                            walls,
-                            candidates,
-                            f,
-                            x,
-                            v,
-                            ri,
-                            &mut sums[k / BLOCK],
-                        );
+                        (f, bits) =
+                            wall_contacts(law, walls, candidates, f, x, v, ri, &mut block_sum);
                     }
                     if (old | bits) != 0 {
                         wall_counts[0] += u64::from((bits & !old).count_ones());
@@ -747,6 +756,7 @@ impl<L: ContactLaw> Simulation<L> {
                     }
                     force[k] = f;
                 }
+                sums[chunk.start / BLOCK] = block_sum;
                 // Kicks and drift of the chunk while it is in cache: a loop
                 // over flat arrays that vectorizes (same bits at any width).
                 let c = chunk.clone();
@@ -990,22 +1000,38 @@ fn touches_any(c: &ContactSet, i: usize) -> bool {
         || second.iter().any(|&p| c.status[p as usize].is_touching())
 }
 
-/// Run `f` on each thread's range of pairs, then add up the transitions.
-fn for_pair_ranges<F>(pool: &WorkerPool, c: &mut ContactSet, transitions: &mut Transitions, f: F)
-where
+/// Run `f` on each thread's share of the pairs, then add up the transitions.
+fn for_pair_ranges<F>(
+    pool: &WorkerPool,
+    c: &mut ContactSet,
+    shares: &[Share],
+    transitions: &mut Transitions,
+    grains: &crate::pair_kernel::Grains,
+    f: F,
+) where
     F: Fn(crate::pair_kernel::Pairs, &mut Transitions) + Sync,
 {
     let nt = pool.n_threads();
     let pairs = &c.pairs;
     let n_pairs = pairs.len();
     assert!(c.spring.len() == n_pairs && c.status.len() == n_pairs && c.load.len() == n_pairs);
+    assert!(shares.len() == nt && shares[nt - 1].pairs.end == n_pairs);
     let spring = SharedSlice::new(&mut c.spring);
     let status = SharedSlice::new(&mut c.status);
     let load = SharedSlice::new(&mut c.load);
     let mut counts = vec![Transitions::default(); nt];
     let count_slots = SharedSlice::new(&mut counts);
     pool.run(|t| {
-        let r = split_range(n_pairs, nt, t);
+        let share = &shares[t];
+        // Seam lines first (crate::seam): grains moved by other threads, and
+        // this thread's pairs that they gather, to be written here.
+        let foreign = &share.foreign_grains;
+        let n = grains.radius.len();
+        prefetch(grains.position.as_ptr(), n, 0, foreign, false);
+        prefetch(grains.velocity.as_ptr(), n, 0, foreign, false);
+        prefetch(grains.omega.as_ptr(), n, 0, foreign, false);
+        prefetch(load.as_ptr(), n_pairs, 0, &share.exported_pairs, true);
+        let r = share.pairs.clone();
         // SAFETY: each thread takes its own range of pairs and its own slot.
         let (spring, status, load, tr) = unsafe {
             (
