@@ -5,12 +5,14 @@
 //! computed by one thread and gathered by another, or a grain moved by one
 //! thread and read by another's pairs, crosses a seam: its cache line moves
 //! between the cores every step. At N = 1024 these are few (2 x 30 lines),
-//! but on these VMs a line takes ~100-200 ns to move (a ping-pong between
-//! the two cores is ~460 ns a round trip) and the kernels meet them one after
-//! another, so they cost each thread 1-2 us of a ~9 us phase. So each thread
-//! asks for all its seam lines at the start of a phase ([`prefetch`]), and
-//! they arrive together. None of this changes a result: which thread computes
-//! a pair or gathers a grain never changes the operations on it.
+//! but on these VMs a line takes 40-230 ns to move (a ping-pong between the
+//! two cores took 80-105 ns a round trip in quiet spells, ~460 ns in busy
+//! ones: `cargo run --release --example core_pingpong`) and the kernels meet
+//! them one after another. So each
+//! thread asks for all its seam lines at the start of a phase ([`prefetch`]),
+//! and they arrive together: at N = 1024 on two threads that took the step
+//! from ~17.4 to ~15.6 us. None of this changes a result: which thread
+//! computes a pair or gathers a grain never changes the operations on it.
 
 use std::ops::Range;
 
