@@ -40,6 +40,9 @@ use stiffness::{ForceRates, History, Material, Outcome, Worker};
 const ABOUT: &str = "analyzer: failure and precursor alerts from the simulator's observables \
 (model.md 6, 8); progress on stderr; run files in output_dir.";
 
+/// How often the CSVs are flushed while a run goes on.
+const FLUSH_PERIOD: Duration = Duration::from_secs(2);
+
 fn declarations() -> Declarations {
     let mut d = Declarations::new();
     d.string("output_dir", "", "write summary.json, timeseries.csv, alerts.jsonl, final_packing.json here; empty: no files");
@@ -1046,6 +1049,15 @@ impl Analyzer {
         }
     }
 
+    /// Flushes the CSVs every [`FLUSH_PERIOD`].
+    fn flush_output(&mut self) {
+        if let Some(out) = &mut self.out {
+            if let Err(e) = out.flush_if_due(FLUSH_PERIOD) {
+                self.log.error(format!("{}: {e}", out.dir().display()));
+            }
+        }
+    }
+
     fn finish(&mut self, alerts: &ros2_client::Publisher<Alert>) {
         for j in self.joiner.flush() {
             self.on_sample(j, alerts);
@@ -1121,6 +1133,7 @@ fn run(mut node: RosNode, cfg: Config) -> Result<(), Box<dyn std::error::Error>>
             Err(mpsc::RecvTimeoutError::Disconnected) => break,
         }
         a.progress(false);
+        a.flush_output();
     }
     // Take what already arrived before writing the files.
     let drain_until = Instant::now() + Duration::from_millis(500);

@@ -12,6 +12,7 @@ use serde_json::{json, Value as Json};
 use std::fs::File;
 use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 
 /// Appended after [`TIMESERIES_COLUMNS`]: the cumulative particle-particle status
 /// transitions (model.md 2; Observables.transitions order), the wall ones
@@ -244,6 +245,7 @@ pub struct Output {
     stiffness: BufWriter<File>,
     structure: BufWriter<File>,
     alerts: BufWriter<File>,
+    flushed: Instant,
 }
 
 impl Output {
@@ -272,6 +274,7 @@ impl Output {
             stiffness,
             structure,
             alerts,
+            flushed: Instant::now(),
         })
     }
 
@@ -297,7 +300,18 @@ impl Output {
         self.alerts.flush()
     }
 
+    /// Flushes the CSVs if `period` has passed since they were last
+    /// flushed: a long run's files can then be followed as they grow
+    /// (`tail -f`), and a killed analyzer loses at most `period` of rows.
+    pub fn flush_if_due(&mut self, period: Duration) -> io::Result<()> {
+        if self.flushed.elapsed() < period {
+            return Ok(());
+        }
+        self.flush()
+    }
+
     pub fn flush(&mut self) -> io::Result<()> {
+        self.flushed = Instant::now();
         self.csv.flush()?;
         self.stiffness.flush()?;
         self.structure.flush()?;
@@ -528,6 +542,24 @@ mod tests {
         assert_eq!(at("t_dispersion"), "nan");
         assert_eq!((at("bands_5"), at("bands_40")), ("1", "5"));
         assert_eq!(at("sigma_r_peak"), "1.5");
+    }
+
+    #[test]
+    fn rows_reach_the_file_when_a_flush_is_due() {
+        let dir = std::env::temp_dir().join(format!("analyzer-flush-{}", std::process::id()));
+        let mut out = Output::create(&dir).unwrap();
+        let lines = || {
+            std::fs::read_to_string(dir.join("structure.csv"))
+                .unwrap()
+                .lines()
+                .count()
+        };
+        out.structure_row(&StructureReport::default()).unwrap();
+        out.flush_if_due(Duration::from_secs(3600)).unwrap();
+        assert_eq!(lines(), 1, "only the header before the period has passed");
+        out.flush_if_due(Duration::ZERO).unwrap();
+        assert_eq!(lines(), 2);
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
