@@ -210,18 +210,22 @@ mod tests {
 
     #[test]
     fn a_near_grain_cut_is_taken_for_the_pairs() {
-        // 2 pairs per grain, 512 grains: the grain cut at 256 is the even cut.
+        // A chain of 512 grains, pairs (i, i + 1), blocks of 128: the grain
+        // cut at 256 (pair 256) is one pair off the even cut (255).
         let n = 512;
-        let pairs: Vec<[u32; 2]> = (0..n as u32).flat_map(|i| [[i, i], [i, i]]).collect();
-        let first_start: Vec<u32> = (0..=n as u32).map(|i| 2 * i).collect();
+        let pairs: Vec<[u32; 2]> = (0..n as u32 - 1).map(|i| [i, i + 1]).collect();
+        let first_start: Vec<u32> = (0..=n as u32).map(|i| i.min(n as u32 - 1)).collect();
         let s = shares(n, 128, 2, &pairs, &first_start);
-        assert_eq!(s[0].pairs, 0..512);
-        assert!(s[0].foreign_grains.is_empty() && s[1].foreign_pairs.is_empty());
+        assert_eq!((s[0].pairs.clone(), s[1].pairs.clone()), (0..256, 256..511));
+        // Only pair 255 = (255, 256) crosses.
+        assert_eq!(s[0].foreign_grains, vec![256]);
+        assert_eq!(s[1].foreign_pairs, vec![255]);
+        assert!(s[1].foreign_grains.is_empty() && s[0].foreign_pairs.is_empty());
         // One thread: everything, no seams.
         let one = shares(n, 128, 1, &pairs, &first_start);
         assert_eq!(
             (one[0].grains.clone(), one[0].pairs.clone()),
-            (0..n, 0..1024)
+            (0..n, 0..511)
         );
         assert!(one[0].foreign_grains.is_empty() && one[0].exported_pairs.is_empty());
     }
