@@ -194,19 +194,6 @@ impl<'a, T> SharedSlice<'a, T> {
         }
     }
 
-    /// The first element, for prefetching ([`crate::seam::prefetch`]).
-    pub fn as_ptr(&self) -> *const T {
-        self.ptr
-    }
-
-    pub fn len(&self) -> usize {
-        self.len
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.len == 0
-    }
-
     /// A mutable view of `range`.
     ///
     /// # Safety

@@ -38,7 +38,7 @@ pub(crate) struct Share {
 }
 
 /// The `t`-th of `nt` shares of `n` grains in whole blocks of `block`.
-pub(crate) fn grain_range(n: usize, block: usize, nt: usize, t: usize) -> Range<usize> {
+fn grain_range(n: usize, block: usize, nt: usize, t: usize) -> Range<usize> {
     let blocks = crate::pool::split_range(n.div_ceil(block), nt, t);
     blocks.start * block..(blocks.end * block).min(n)
 }
@@ -113,31 +113,29 @@ pub(crate) fn shares(
     shares
 }
 
-/// Ask for the cache lines of elements `i - base`, `i` in `indices`
-/// (sorted), of the `len` elements at `data`, each line once; with `write`
-/// for writing (the line is taken from the other core's cache, not shared
-/// with it), where the CPU can. Indices out of range are skipped.
+/// Ask for the cache lines of `data[i - base]`, `i` in `indices` (sorted),
+/// each line once; with `write` for writing (the line is taken from the
+/// other core's cache, not shared with it), where the CPU can. Indices out
+/// of range are skipped.
 #[inline]
-pub(crate) fn prefetch<T>(data: *const T, len: usize, base: usize, indices: &[u32], write: bool) {
+pub(crate) fn prefetch<T>(data: &[T], base: usize, indices: &[u32], write: bool) {
     #[cfg(target_arch = "x86_64")]
     {
         let mut last = usize::MAX;
         for &i in indices {
-            let k = (i as usize).wrapping_sub(base);
-            if k >= len {
+            let Some(x) = data.get((i as usize).wrapping_sub(base)) else {
                 continue;
-            }
-            // A prefetch reads nothing and cannot fault; `k` is in range.
-            let x = data.wrapping_add(k) as usize;
-            if x >> 6 != last {
-                last = x >> 6;
+            };
+            let line = x as *const T as usize >> 6;
+            if line != last {
+                last = line;
                 // SAFETY: a prefetch has no effect on memory.
-                unsafe { prefetch_line(x as *const i8, write) };
+                unsafe { prefetch_line(x as *const T as *const i8, write) };
             }
         }
     }
     #[cfg(not(target_arch = "x86_64"))]
-    let _ = (data, len, base, indices, write);
+    let _ = (data, base, indices, write);
 }
 
 #[cfg(target_arch = "x86_64")]

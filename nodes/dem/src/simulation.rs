@@ -677,11 +677,11 @@ impl<L: ContactLaw> Simulation<L> {
             // Seam lines first (crate::seam): the pairs computed by other
             // threads, and this thread's grains that they read, to be
             // written here.
-            prefetch(load.as_ptr(), load.len(), 0, &share.foreign_pairs, false);
+            prefetch(load, 0, &share.foreign_pairs, false);
             let grains = &share.exported_grains;
-            prefetch(position.as_ptr(), position.len(), r.start, grains, true);
-            prefetch(velocity.as_ptr(), velocity.len(), r.start, grains, true);
-            prefetch(omega.as_ptr(), omega.len(), r.start, grains, true);
+            prefetch(position, r.start, grains, true);
+            prefetch(velocity, r.start, grains, true);
+            prefetch(omega, r.start, grains, true);
             let mut wall_counts = [0u64; 2];
             let mut far = false;
             // Everything per grain sliced to this thread's range: indexed by
@@ -1023,14 +1023,6 @@ fn for_pair_ranges<F>(
     let count_slots = SharedSlice::new(&mut counts);
     pool.run(|t| {
         let share = &shares[t];
-        // Seam lines first (crate::seam): grains moved by other threads, and
-        // this thread's pairs that they gather, to be written here.
-        let foreign = &share.foreign_grains;
-        let n = grains.radius.len();
-        prefetch(grains.position.as_ptr(), n, 0, foreign, false);
-        prefetch(grains.velocity.as_ptr(), n, 0, foreign, false);
-        prefetch(grains.omega.as_ptr(), n, 0, foreign, false);
-        prefetch(load.as_ptr(), n_pairs, 0, &share.exported_pairs, true);
         let r = share.pairs.clone();
         // SAFETY: each thread takes its own range of pairs and its own slot.
         let (spring, status, load, tr) = unsafe {
@@ -1041,6 +1033,13 @@ fn for_pair_ranges<F>(
                 &mut count_slots.range(t..t + 1)[0],
             )
         };
+        // Seam lines first (crate::seam): grains moved by other threads, and
+        // this thread's pairs that they gather, to be written here.
+        let foreign = &share.foreign_grains;
+        prefetch(grains.position, 0, foreign, false);
+        prefetch(grains.velocity, 0, foreign, false);
+        prefetch(grains.omega, 0, foreign, false);
+        prefetch(load, r.start, &share.exported_pairs, true);
         let p = crate::pair_kernel::Pairs {
             pairs: &pairs[r],
             spring,
