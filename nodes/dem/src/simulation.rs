@@ -696,8 +696,18 @@ impl<L: ContactLaw> Simulation<L> {
             let simd = if simd { simd_level() } else { SimdLevel::None };
             // Grains that need the second loop whatever their walls.
             let every_grain = membrane_force.is_some() || damping != GrainDamping::None;
+            // A chunk's totals stay in these buffers (in L1) from the gather
+            // to the kicks; `force` and `torque` are stored only when no drift
+            // follows (a run's last step): between `run` calls they hold that
+            // step's totals, which the next call's first kick reads. At large
+            // N that keeps 24 B per grain and step out of the last-level cache.
+            let mut chunk_force = [Vector::zeros(); BLOCK];
+            let mut chunk_torque = [ang_zero(); BLOCK];
             for chunk in (0..m0).step_by(BLOCK) {
                 let chunk = chunk..(chunk + BLOCK).min(m0);
+                let c0 = chunk.start;
+                let f_chunk = &mut chunk_force[..chunk.len()];
+                let t_chunk = &mut chunk_torque[..chunk.len()];
                 // Gather in a fixed order; -F for the pair's second grain (a
                 // product with -1 is exact: the same bits as f -= F). A tight
                 // loop of its own, so that the sums of successive grains overlap.
@@ -712,8 +722,8 @@ impl<L: ContactLaw> Simulation<L> {
                         f += l.force * SIGN[(e >> 31) as usize];
                         m += l.moment;
                     }
-                    force[k] = f;
-                    torque[k] = m * -radius[k];
+                    f_chunk[k - c0] = f;
+                    t_chunk[k - c0] = m * -radius[k];
                 }
                 // Then, in the same order per grain, what else acts on it:
                 // membrane, walls (the few grains within reach of one), drag.
@@ -726,7 +736,7 @@ impl<L: ContactLaw> Simulation<L> {
                     if (candidates | old) == 0 && !every_grain {
                         continue;
                     }
-                    let mut f = force[k];
+                    let mut f = f_chunk[k - c0];
                     if let Some(mf) = membrane_force {
                         f += mf[k];
                     }
@@ -754,9 +764,13 @@ impl<L: ContactLaw> Simulation<L> {
                             }
                         }
                     }
-                    force[k] = f;
+                    f_chunk[k - c0] = f;
                 }
                 sums[chunk.start / BLOCK] = block_sum;
+                if !drift {
+                    force[chunk.clone()].copy_from_slice(f_chunk);
+                    torque[chunk.clone()].copy_from_slice(t_chunk);
+                }
                 // Kicks and drift of the chunk while it is in cache: a loop
                 // over flat arrays that vectorizes (same bits at any width).
                 let c = chunk.clone();
@@ -768,10 +782,10 @@ impl<L: ContactLaw> Simulation<L> {
                     drift,
                     limit,
                     velocity: &mut flat_mut(velocity)[d.clone()],
-                    omega: &mut flat_ang_mut(omega)[e.clone()],
+                    omega: &mut flat_ang_mut(omega)[e],
                     position: &mut flat_mut(position)[d.clone()],
-                    force: &flat(force)[d.clone()],
-                    torque: &flat_ang(torque)[e],
+                    force: flat(f_chunk),
+                    torque: flat_ang(t_chunk),
                     reference: &flat(reference)[d],
                     inv_mass: &inv_mass[c.clone()],
                     inv_inertia: &inv_inertia[c],
@@ -1046,7 +1060,10 @@ fn for_pair_ranges<F>(
             status,
             load,
         };
-        f(p, tr);
+        // Counted on this thread's stack: the slots share a cache line.
+        let mut local = Transitions::default();
+        f(p, &mut local);
+        *tr = local;
     });
     for tr in &counts {
         transitions.add(tr);
