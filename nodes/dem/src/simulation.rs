@@ -40,6 +40,7 @@ use crate::params::ParamError;
 use crate::pool::{split_range, SharedSlice, WorkerPool};
 use crate::seam::{prefetch, Share};
 use crate::walls::{ForceCommand, WallId, WallSet};
+use crossbeam_utils::CachePadded;
 
 /// Grains per block in the wall-force reduction: the partial sums of a
 /// block are added in block order.
@@ -84,6 +85,28 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     simd: bool,
     walls_near: WallCandidates,
     slots: GatherSlots,
+    results: PhaseResults,
+}
+
+/// Each thread's counts from the step's two phases, one cache line per
+/// thread (a thread writes its own at the end of a phase without taking a
+/// line another thread writes), kept from step to step.
+#[derive(Clone, Debug, Default)]
+struct PhaseResults {
+    /// Pair transitions of the pair phase.
+    transitions: Vec<CachePadded<Transitions>>,
+    /// Wall contacts opened and closed, and whether a grain moved far, of
+    /// the gather phase.
+    grains: Vec<CachePadded<([u64; 2], bool)>>,
+}
+
+impl PhaseResults {
+    fn new(nt: usize) -> Self {
+        PhaseResults {
+            transitions: vec![CachePadded::default(); nt],
+            grains: vec![CachePadded::default(); nt],
+        }
+    }
 }
 
 /// The pairs of each grain in gather order, rebuilt with the pair list:
@@ -187,6 +210,7 @@ impl<L: ContactLaw> Simulation<L> {
             simd: true,
             walls_near: WallCandidates::default(),
             slots: GatherSlots::default(),
+            results: PhaseResults::new(threads.max(1)),
         };
         if !sim.contacts.reference_position.is_empty() {
             sim.update_wall_candidates();
@@ -536,6 +560,7 @@ impl<L: ContactLaw> Simulation<L> {
                 &self.pool,
                 &mut self.contacts,
                 &self.slots.shares,
+                &mut self.results.transitions,
                 &mut self.transitions,
                 &grains,
                 |pairs, tr| crate::pair_kernel::pair_forces(&c, grains, pairs, tr, simd),
@@ -559,8 +584,7 @@ impl<L: ContactLaw> Simulation<L> {
         let load = SharedSlice::new(&mut c.load);
         let shares = &self.slots.shares;
         assert!(shares.len() == nt && shares[nt - 1].pairs.end == n_pairs);
-        let mut counts = vec![Transitions::default(); nt];
-        let count_slots = SharedSlice::new(&mut counts);
+        let count_slots = SharedSlice::new(&mut self.results.transitions);
         self.pool.run(|t| {
             let r = shares[t].pairs.clone();
             // SAFETY: each thread takes its own range of pairs.
@@ -612,9 +636,9 @@ impl<L: ContactLaw> Simulation<L> {
                     normal_force: f.normal,
                 };
             }
-            unsafe { count_slots.range(t..t + 1)[0] = tr };
+            unsafe { *count_slots.range(t..t + 1)[0] = tr };
         });
-        for tr in &counts {
+        for tr in &self.results.transitions {
             self.transitions.add(tr);
         }
     }
@@ -655,8 +679,7 @@ impl<L: ContactLaw> Simulation<L> {
         let omega = SharedSlice::new(&mut g.angular_velocity);
         let touch = SharedSlice::new(&mut self.wall_touch);
         let block_sums = SharedSlice::new(&mut self.block_wall_force);
-        let mut counts = vec![([0u64; 2], false); nt];
-        let count_slots = SharedSlice::new(&mut counts);
+        let count_slots = SharedSlice::new(&mut self.results.grains);
         self.pool.run(|t| {
             let share = &slots.shares[t];
             let r = share.grains.clone();
@@ -792,10 +815,11 @@ impl<L: ContactLaw> Simulation<L> {
                 };
                 far |= block.run(simd);
             }
-            *slot = (wall_counts, far);
+            **slot = (wall_counts, far);
         });
         let mut far = false;
-        for (c, f) in &counts {
+        for r in &self.results.grains {
+            let (c, f) = &**r;
             self.transitions.wall[0] += c[0];
             self.transitions.wall[1] += c[1];
             far |= f;
@@ -1014,11 +1038,13 @@ fn touches_any(c: &ContactSet, i: usize) -> bool {
         || second.iter().any(|&p| c.status[p as usize].is_touching())
 }
 
-/// Run `f` on each thread's share of the pairs, then add up the transitions.
+/// Run `f` on each thread's share of the pairs, each counting into its
+/// slot of `counts`, then add those up to `transitions`.
 fn for_pair_ranges<F>(
     pool: &WorkerPool,
     c: &mut ContactSet,
     shares: &[Share],
+    counts: &mut [CachePadded<Transitions>],
     transitions: &mut Transitions,
     grains: &crate::pair_kernel::Grains,
     f: F,
@@ -1033,8 +1059,8 @@ fn for_pair_ranges<F>(
     let spring = SharedSlice::new(&mut c.spring);
     let status = SharedSlice::new(&mut c.status);
     let load = SharedSlice::new(&mut c.load);
-    let mut counts = vec![Transitions::default(); nt];
-    let count_slots = SharedSlice::new(&mut counts);
+    assert_eq!(counts.len(), nt);
+    let count_slots = SharedSlice::new(counts);
     pool.run(|t| {
         let share = &shares[t];
         let r = share.pairs.clone();
@@ -1060,12 +1086,12 @@ fn for_pair_ranges<F>(
             status,
             load,
         };
-        // Counted on this thread's stack: the slots share a cache line.
+        // Counted on this thread's stack, stored once.
         let mut local = Transitions::default();
         f(p, &mut local);
-        *tr = local;
+        **tr = local;
     });
-    for tr in &counts {
+    for tr in counts.iter() {
         transitions.add(tr);
     }
 }
