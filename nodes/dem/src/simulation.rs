@@ -80,7 +80,9 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     pub(crate) boundary: Boundary,
     pub(crate) membrane: Option<Membrane>,
     pool: WorkerPool,
-    block_wall_force: Vec<[f64; N_WALLS]>,
+    /// Each block's push on the walls, a cache line each (the blocks where
+    /// two threads' shares meet are written by different cores).
+    block_wall_force: Vec<CachePadded<[f64; N_WALLS]>>,
     /// Use the SIMD pair kernel where there is one (else its scalar twin).
     simd: bool,
     walls_near: WallCandidates,
@@ -206,7 +208,7 @@ impl<L: ContactLaw> Simulation<L> {
             boundary: Boundary::RigidWalls,
             membrane: None,
             pool: WorkerPool::new(threads),
-            block_wall_force: vec![[0.0; N_WALLS]; n.div_ceil(BLOCK)],
+            block_wall_force: vec![CachePadded::new([0.0; N_WALLS]); n.div_ceil(BLOCK)],
             simd: true,
             walls_near: WallCandidates::default(),
             slots: GatherSlots::default(),
@@ -750,8 +752,7 @@ impl<L: ContactLaw> Simulation<L> {
                 }
                 // Then, in the same order per grain, what else acts on it:
                 // membrane, walls (the few grains within reach of one), drag.
-                // The block's wall sums stay local until the block is done
-                // (the next block may be another thread's, on the same line).
+                // The block's wall sums stay local until the block is done.
                 let mut block_sum = [0.0; N_WALLS];
                 for k in chunk.clone() {
                     let candidates = near[k];
@@ -789,7 +790,7 @@ impl<L: ContactLaw> Simulation<L> {
                     }
                     f_chunk[k - c0] = f;
                 }
-                sums[chunk.start / BLOCK] = block_sum;
+                *sums[chunk.start / BLOCK] = block_sum;
                 if !drift {
                     force[chunk.clone()].copy_from_slice(f_chunk);
                     torque[chunk.clone()].copy_from_slice(t_chunk);
@@ -830,7 +831,7 @@ impl<L: ContactLaw> Simulation<L> {
     /// Phase 5: the grains' push on each wall, summed block by block.
     fn sum_wall_forces(&mut self) {
         let mut total = [0.0; N_WALLS];
-        for block in &self.block_wall_force {
+        for block in self.block_wall_force.iter().map(|b| &**b) {
             for (t, b) in total.iter_mut().zip(block) {
                 *t += b;
             }
