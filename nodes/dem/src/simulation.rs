@@ -88,6 +88,10 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     walls_near: WallCandidates,
     slots: GatherSlots,
     results: PhaseResults,
+    /// An upper bound on every grain's distance from its reference position
+    /// (`ContactSet::reference_position`); `None` where unknown (at the start
+    /// of a `run`: the grains may have been moved since).
+    displacement_bound: Option<f64>,
 }
 
 /// Each thread's counts from the step's two phases, one cache line per
@@ -97,9 +101,12 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
 struct PhaseResults {
     /// Pair transitions of the pair phase.
     transitions: Vec<CachePadded<Transitions>>,
-    /// Wall contacts opened and closed, and whether a grain moved far, of
-    /// the gather phase.
-    grains: Vec<CachePadded<([u64; 2], bool)>>,
+    /// Wall contacts opened and closed, and the drift's extent, of the
+    /// gather phase.
+    grains: Vec<CachePadded<([u64; 2], DriftExtent)>>,
+    /// Whether a grain is more than skin/2 from its reference position, and
+    /// the largest squared distance ([`Simulation::far_from_reference`]).
+    reference: Vec<CachePadded<(bool, f64)>>,
 }
 
 impl PhaseResults {
@@ -107,6 +114,7 @@ impl PhaseResults {
         PhaseResults {
             transitions: vec![CachePadded::default(); nt],
             grains: vec![CachePadded::default(); nt],
+            reference: vec![CachePadded::default(); nt],
         }
     }
 }
@@ -213,6 +221,7 @@ impl<L: ContactLaw> Simulation<L> {
             walls_near: WallCandidates::default(),
             slots: GatherSlots::default(),
             results: PhaseResults::new(threads.max(1)),
+            displacement_bound: None,
         };
         if !sim.contacts.reference_position.is_empty() {
             sim.update_wall_candidates();
@@ -382,10 +391,14 @@ impl<L: ContactLaw> Simulation<L> {
             return;
         }
         self.walls_kick_drift();
-        let mut moved_far = self.kick_drift();
+        // The grains may have been moved since the last call.
+        self.displacement_bound = None;
+        let extent = self.kick_drift();
+        let mut moved_far = self.moved_far(extent);
         for left in (0..n).rev() {
             if moved_far {
                 self.contacts.rebuild(&self.grains);
+                self.displacement_bound = Some(0.0);
             }
             self.update_wall_candidates();
             self.update_gather_slots();
@@ -394,7 +407,8 @@ impl<L: ContactLaw> Simulation<L> {
             self.step += 1;
             // All but the last step do the next step's kick and drift here.
             let fused = left > 0;
-            moved_far = self.grain_forces(true, fused);
+            let extent = self.grain_forces(true, fused);
+            moved_far = fused && self.moved_far(extent);
             self.sum_wall_forces();
             self.walls_kick();
             if fused {
@@ -413,6 +427,59 @@ impl<L: ContactLaw> Simulation<L> {
     fn half_skin_squared(&self) -> f64 {
         let half_skin = 0.5 * self.contacts.skin;
         half_skin * half_skin
+    }
+
+    /// After a drift: whether a grain is now more than skin/2 from its
+    /// reference position, which calls for a rebuild. The positions are
+    /// compared with the references (16 B per grain) only when the
+    /// displacement bound, grown here by the drift's largest step, could
+    /// exceed skin/2; the comparison is the same as on every step, so the
+    /// rebuilds come at the same steps.
+    fn moved_far(&mut self, extent: DriftExtent) -> bool {
+        let half_skin = 0.5 * self.contacts.skin;
+        if let Some(bound) = self.displacement_bound {
+            // Per component |x' - x| <= |v dt| (1 + u) + u |x'| (u = eps/2),
+            // and the computed |v| is within 2 DIM u of the true one; the
+            // sum is rounded up.
+            let step =
+                extent.speed() * self.dt * (1.0 + 1e-12) + 2.0 * f64::EPSILON * extent.coordinate();
+            let bound = (bound + step).next_up();
+            // Below this, every computed (x - x0)^2 is below (skin/2)^2.
+            if bound < half_skin * (1.0 - 1e-9) {
+                self.displacement_bound = Some(bound);
+                return false;
+            }
+        }
+        let (far, d2) = self.far_from_reference();
+        // (A NaN bound fails the test above: checked at every step.)
+        self.displacement_bound = Some((d2.sqrt() * (1.0 + 1e-12)).next_up());
+        far
+    }
+
+    /// Whether a grain is more than skin/2 from its reference position,
+    /// and the largest squared distance.
+    fn far_from_reference(&mut self) -> (bool, f64) {
+        let limit = self.half_skin_squared();
+        let n = self.grains.len();
+        let nt = self.pool.n_threads();
+        let position = &self.grains.position;
+        let reference = &self.contacts.reference_position;
+        let slots = SharedSlice::new(&mut self.results.reference);
+        self.pool.run(|t| {
+            let r = split_range(n, nt, t);
+            let (mut far, mut max) = (false, 0.0f64);
+            for (x, x0) in position[r.clone()].iter().zip(&reference[r]) {
+                let d2 = (x - x0).norm_squared();
+                far |= d2 > limit;
+                max = max.max(d2);
+            }
+            // SAFETY: slot `t` is this thread's.
+            unsafe { *slots.range(t..t + 1)[0] = (far, max) };
+        });
+        self.results
+            .reference
+            .iter()
+            .fold((false, 0.0), |(f, m), r| (f || r.0, m.max(r.1)))
     }
 
     /// Walls: first half kick and drift, at the step's start time.
@@ -507,22 +574,19 @@ impl<L: ContactLaw> Simulation<L> {
         sl.rebuild = c.rebuilds;
     }
 
-    /// Phase 1: v += dt/2 F/m, x += dt v. Returns whether a grain moved
-    /// more than skin/2 since the last rebuild.
-    fn kick_drift(&mut self) -> bool {
-        let limit = self.half_skin_squared();
+    /// Phase 1: v += dt/2 F/m, x += dt v. Returns the drift's extent.
+    fn kick_drift(&mut self) -> DriftExtent {
         let n = self.grains.len();
         let nt = self.pool.n_threads();
         let dt = self.dt;
         let g = &mut self.grains;
-        let reference = &self.contacts.reference_position;
         let (inv_mass, inv_inertia, force, torque) =
             (&g.inv_mass, &g.inv_inertia, &g.force, &g.torque);
         let position = SharedSlice::new(&mut g.position);
         let velocity = SharedSlice::new(&mut g.velocity);
         let omega = SharedSlice::new(&mut g.angular_velocity);
-        let mut far_per_thread = vec![false; nt];
-        let far_slots = SharedSlice::new(&mut far_per_thread);
+        let mut extents = vec![DriftExtent::default(); nt];
+        let extent_slots = SharedSlice::new(&mut extents);
         self.pool.run(|t| {
             let r = split_range(n, nt, t);
             // SAFETY: each thread takes its own range.
@@ -533,17 +597,19 @@ impl<L: ContactLaw> Simulation<L> {
                     omega.range(r.clone()),
                 )
             };
-            let mut far = false;
+            let mut extent = DriftExtent::default();
             for (k, i) in r.enumerate() {
                 v[k] += force[i] * (0.5 * dt * inv_mass[i]);
                 w[k] += torque[i] * (0.5 * dt * inv_inertia[i]);
                 x[k] += v[k] * dt;
-                far |= (x[k] - reference[i]).norm_squared() > limit;
+                extent.include(&x[k], &v[k]);
             }
             // SAFETY: slot `t` is this thread's.
-            unsafe { far_slots.range(t..t + 1)[0] = far };
+            unsafe { extent_slots.range(t..t + 1)[0] = extent };
         });
-        far_per_thread.contains(&true)
+        extents
+            .into_iter()
+            .fold(DriftExtent::default(), DriftExtent::max)
     }
 
     /// Phase 3: the force of every candidate pair, and status transitions.
@@ -648,20 +714,17 @@ impl<L: ContactLaw> Simulation<L> {
     /// Phase 4: total force on each grain (pairs, walls, drag), and with
     /// `kick` the second half kick. Also the walls' contact forces per block.
     /// With `drift` also the next step's phase 1 (exactly as [`kick_drift`]
-    /// would do it), returning whether a grain moved more than skin/2 since
-    /// the last rebuild (else false).
+    /// would do it), returning its extent (else zero).
     ///
     /// [`kick_drift`]: Self::kick_drift
-    fn grain_forces(&mut self, kick: bool, drift: bool) -> bool {
+    fn grain_forces(&mut self, kick: bool, drift: bool) -> DriftExtent {
         let n = self.grains.len();
         let nt = self.pool.n_threads();
         let dt = self.dt;
         let half_dt = if kick { 0.5 * dt } else { 0.0 };
-        let limit = self.half_skin_squared();
         let law = &self.law;
         let walls = &self.walls;
         let contacts = &self.contacts;
-        let reference = &contacts.reference_position;
         let near = &self.walls_near.bits;
         let damping = self.damping;
         let g = &mut self.grains;
@@ -671,7 +734,7 @@ impl<L: ContactLaw> Simulation<L> {
         let simd = self.simd;
         let load = &contacts.load;
         let membrane_force = self.membrane.as_ref().map(|m| m.force.as_slice());
-        assert!(near.len() == n && reference.len() == n && slots.start.len() == n + 1);
+        assert!(near.len() == n && slots.start.len() == n + 1);
         assert_eq!(slots.n_pairs, load.len());
         assert!(slots.shares.len() == nt && slots.shares[nt - 1].grains.end == n);
         let position = SharedSlice::new(&mut g.position);
@@ -708,13 +771,13 @@ impl<L: ContactLaw> Simulation<L> {
             prefetch(velocity, r.start, grains, true);
             prefetch(omega, r.start, grains, true);
             let mut wall_counts = [0u64; 2];
-            let mut far = false;
+            let mut extent = DriftExtent::default();
             // Everything per grain sliced to this thread's range: indexed by
             // `k` with the bounds checks hoisted.
             let m0 = r.len();
             let (radius, mass) = (&radius[r.clone()], &mass[r.clone()]);
             let (inv_mass, inv_inertia) = (&inv_mass[r.clone()], &inv_inertia[r.clone()]);
-            let (near, reference) = (&near[r.clone()], &reference[r.clone()]);
+            let near = &near[r.clone()];
             let membrane_force = membrane_force.map(|m| &m[r.clone()]);
             let start = &slots.start[r.start..r.end + 1];
             assert!(radius.len() == m0 && position.len() == m0 && start.len() == m0 + 1);
@@ -804,28 +867,26 @@ impl<L: ContactLaw> Simulation<L> {
                     half_dt,
                     dt,
                     drift,
-                    limit,
                     velocity: &mut flat_mut(velocity)[d.clone()],
                     omega: &mut flat_ang_mut(omega)[e],
-                    position: &mut flat_mut(position)[d.clone()],
+                    position: &mut flat_mut(position)[d],
                     force: flat(f_chunk),
                     torque: flat_ang(t_chunk),
-                    reference: &flat(reference)[d],
                     inv_mass: &inv_mass[c.clone()],
                     inv_inertia: &inv_inertia[c],
                 };
-                far |= block.run(simd);
+                extent = extent.max(block.run(simd));
             }
-            **slot = (wall_counts, far);
+            **slot = (wall_counts, extent);
         });
-        let mut far = false;
+        let mut extent = DriftExtent::default();
         for r in &self.results.grains {
-            let (c, f) = &**r;
+            let (c, e) = &**r;
             self.transitions.wall[0] += c[0];
             self.transitions.wall[1] += c[1];
-            far |= f;
+            extent = extent.max(*e);
         }
-        far
+        extent
     }
 
     /// Phase 5: the grains' push on each wall, summed block by block.
@@ -851,23 +912,21 @@ struct KickBlock<'a> {
     half_dt: f64,
     dt: f64,
     drift: bool,
-    limit: f64,
     velocity: &'a mut [f64],
     omega: &'a mut [f64],
     position: &'a mut [f64],
     force: &'a [f64],
     torque: &'a [f64],
-    reference: &'a [f64],
     inv_mass: &'a [f64],
     inv_inertia: &'a [f64],
 }
 
 impl KickBlock<'_> {
     /// v += F (dt/2)/m, w += T (dt/2)/I; with `drift` the next step's
-    /// kick and x += dt v, returning whether a grain is farther than
-    /// sqrt(limit) from its reference position. The same operations per
-    /// component as the per-grain vector code, so the same bits.
-    fn run(self, simd: SimdLevel) -> bool {
+    /// kick and x += dt v, returning the drift's extent (else zero). The
+    /// same operations per component as the per-grain vector code, so the
+    /// same bits.
+    fn run(self, simd: SimdLevel) -> DriftExtent {
         #[cfg(target_arch = "x86_64")]
         match simd {
             // SAFETY: the levels are only chosen when the CPU has them.
@@ -881,47 +940,83 @@ impl KickBlock<'_> {
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx512f")]
-    unsafe fn run_avx512(self) -> bool {
+    unsafe fn run_avx512(self) -> DriftExtent {
         self.run_portable()
     }
 
     /// (AVX2 without FMA: no multiply-add is fused, the same bits.)
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn run_avx2(self) -> bool {
+    unsafe fn run_avx2(self) -> DriftExtent {
         self.run_portable()
     }
 
     #[inline(always)]
-    fn run_portable(self) -> bool {
+    fn run_portable(self) -> DriftExtent {
         let m = self.inv_mass.len();
         let (v, w, x) = (self.velocity, self.omega, self.position);
-        let (f, tq, x0) = (self.force, self.torque, self.reference);
+        let (f, tq) = (self.force, self.torque);
         let (im, ii) = (self.inv_mass, self.inv_inertia);
-        assert!(
-            v.len() == DIM * m && x.len() == DIM * m && f.len() == DIM * m && x0.len() == DIM * m
-        );
+        assert!(v.len() == DIM * m && x.len() == DIM * m && f.len() == DIM * m);
         assert!(w.len() == ROT_DIM * m && tq.len() == ROT_DIM * m && ii.len() == m);
         kick(v, w, f, tq, im, ii, self.half_dt);
         if !self.drift {
-            return false;
+            return DriftExtent::default();
         }
         // Next step's phase 1, with the same expressions as `kick_drift`.
         kick(v, w, f, tq, im, ii, 0.5 * self.dt);
         for (x, v) in x.iter_mut().zip(v.iter()) {
             *x += v * self.dt;
         }
-        // A count, not a running max or an early exit: it vectorizes.
-        let mut far = 0u32;
-        for (x, x0) in x.chunks_exact(DIM).zip(x0.chunks_exact(DIM)) {
-            let mut d2 = 0.0;
-            for a in 0..DIM {
-                let d = x[a] - x0[a];
-                d2 += d * d;
-            }
-            far += u32::from(d2 > self.limit);
+        let mut extent = DriftExtent::default();
+        for (x, v) in x.chunks_exact(DIM).zip(v.chunks_exact(DIM)) {
+            extent.include_components(x, v);
         }
-        far > 0
+        extent
+    }
+}
+
+/// A drift's largest squared speed and largest |coordinate| (from which
+/// [`Simulation::moved_far`] bounds the grains' steps), as the bits of the
+/// values: for floats >= 0 their order as integers is the order of the
+/// values, and an integer maximum vectorizes (a float one does not). (A NaN
+/// with its sign bit set drops out, one without wins: either way the grain
+/// never passes the comparison with its reference, as before.)
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct DriftExtent {
+    speed2: i64,
+    coordinate: i64,
+}
+
+impl DriftExtent {
+    #[inline(always)]
+    fn include_components(&mut self, x: &[f64], v: &[f64]) {
+        let mut s = 0.0;
+        for a in 0..DIM {
+            s += v[a] * v[a];
+            self.coordinate = self.coordinate.max(x[a].abs().to_bits() as i64);
+        }
+        self.speed2 = self.speed2.max(s.to_bits() as i64);
+    }
+
+    #[inline(always)]
+    fn include(&mut self, x: &Vector, v: &Vector) {
+        self.include_components(x.as_slice(), v.as_slice());
+    }
+
+    fn max(self, other: DriftExtent) -> DriftExtent {
+        DriftExtent {
+            speed2: self.speed2.max(other.speed2),
+            coordinate: self.coordinate.max(other.coordinate),
+        }
+    }
+
+    fn speed(&self) -> f64 {
+        f64::from_bits(self.speed2 as u64).sqrt()
+    }
+
+    fn coordinate(&self) -> f64 {
+        f64::from_bits(self.coordinate as u64)
     }
 }
 
@@ -1192,7 +1287,9 @@ mod tests {
 
     /// 1, 2 and 3 threads, SIMD and scalar kernels, `run(n)` and `n` single
     /// steps: all the same bits as the reference, in 2D the scalar kernel,
-    /// in 3D the generic path. (Phases split work differently in each.)
+    /// in 3D the generic path. (Phases split work differently in each; and
+    /// single steps compare every grain with its reference at every step,
+    /// so a displacement bound that let a rebuild slip would show here.)
     #[test]
     fn runs_are_bitwise_identical_across_threads_and_kernels() {
         let steps = 3000;
