@@ -1,8 +1,8 @@
 //! How much cache one core gets on this host: sweeps (read, modify, write)
 //! over working sets of 4 to 48 MB. Up to the last-level cache's share the
 //! bandwidth is high; beyond it each sweep streams from memory. The step's
-//! state of the engine is ~230 B per grain in 2D (grains and their ~2.5
-//! pairs), ~15 MB at N = 65536: whether that fits decides whether one thread
+//! state of the engine is ~210 B per grain in 2D (grains and their ~2.5
+//! pairs), ~14 MB at N = 65536: whether that fits decides whether one thread
 //! runs as fast per particle-step at 65536 as at 1024. On a VM the share
 //! depends on the neighbours, so run it next to the benchmark.
 //!
