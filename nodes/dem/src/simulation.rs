@@ -107,6 +107,17 @@ struct PhaseResults {
     /// Whether a grain is more than skin/2 from its reference position, and
     /// the largest squared distance ([`Simulation::far_from_reference`]).
     reference: Vec<CachePadded<(bool, f64)>>,
+    /// The gather phase's buffers.
+    chunks: Vec<ChunkTotals>,
+}
+
+/// One thread's totals on the grains of a chunk, from the gather to the
+/// kicks (kept, not zeroed per phase: at N = 16 a step is ~1.5 us).
+#[derive(Clone, Debug)]
+#[repr(C, align(64))]
+struct ChunkTotals {
+    force: [Vector; BLOCK],
+    torque: [AngVector; BLOCK],
 }
 
 impl PhaseResults {
@@ -115,6 +126,13 @@ impl PhaseResults {
             transitions: vec![CachePadded::default(); nt],
             grains: vec![CachePadded::default(); nt],
             reference: vec![CachePadded::default(); nt],
+            chunks: vec![
+                ChunkTotals {
+                    force: [Vector::zeros(); BLOCK],
+                    torque: [ang_zero(); BLOCK],
+                };
+                nt
+            ],
         }
     }
 }
@@ -745,12 +763,13 @@ impl<L: ContactLaw> Simulation<L> {
         let touch = SharedSlice::new(&mut self.wall_touch);
         let block_sums = SharedSlice::new(&mut self.block_wall_force);
         let count_slots = SharedSlice::new(&mut self.results.grains);
+        let chunk_slots = SharedSlice::new(&mut self.results.chunks);
         self.pool.run(|t| {
             let share = &slots.shares[t];
             let r = share.grains.clone();
             let blocks = r.start / BLOCK..r.end.div_ceil(BLOCK);
             // SAFETY: each thread takes its own blocks of grains and its own slot.
-            let (position, force, torque, velocity, omega, touch, sums, slot) = unsafe {
+            let (position, force, torque, velocity, omega, touch, sums, slot, totals) = unsafe {
                 (
                     position.range(r.clone()),
                     force.range(r.clone()),
@@ -760,6 +779,7 @@ impl<L: ContactLaw> Simulation<L> {
                     touch.range(r.clone()),
                     block_sums.range(blocks.clone()),
                     &mut count_slots.range(t..t + 1)[0],
+                    &mut chunk_slots.range(t..t + 1)[0],
                 )
             };
             // Seam lines first (crate::seam): the pairs computed by other
@@ -784,18 +804,17 @@ impl<L: ContactLaw> Simulation<L> {
             let simd = if simd { simd_level() } else { SimdLevel::None };
             // Grains that need the second loop whatever their walls.
             let every_grain = membrane_force.is_some() || damping != GrainDamping::None;
-            // A chunk's totals stay in these buffers (in L1) from the gather
-            // to the kicks; `force` and `torque` are stored only when no drift
-            // follows (a run's last step): between `run` calls they hold that
-            // step's totals, which the next call's first kick reads. At large
-            // N that keeps 24 B per grain and step out of the last-level cache.
-            let mut chunk_force = [Vector::zeros(); BLOCK];
-            let mut chunk_torque = [ang_zero(); BLOCK];
+            // A chunk's totals stay in the thread's `ChunkTotals` (in L1) from
+            // the gather to the kicks; `force` and `torque` are stored only
+            // when no drift follows (a run's last step): between `run` calls
+            // they hold that step's totals, which the next call's first kick
+            // reads. At large N that keeps 24 B per grain and step out of the
+            // last-level cache.
             for chunk in (0..m0).step_by(BLOCK) {
                 let chunk = chunk..(chunk + BLOCK).min(m0);
                 let c0 = chunk.start;
-                let f_chunk = &mut chunk_force[..chunk.len()];
-                let t_chunk = &mut chunk_torque[..chunk.len()];
+                let f_chunk = &mut totals.force[..chunk.len()];
+                let t_chunk = &mut totals.torque[..chunk.len()];
                 // Gather in a fixed order; -F for the pair's second grain (a
                 // product with -1 is exact: the same bits as f -= F). A tight
                 // loop of its own, so that the sums of successive grains overlap.
