@@ -94,10 +94,10 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     displacement_bound: Option<f64>,
 }
 
-/// Each thread's counts from the step's two phases, one cache line per
-/// thread (a thread writes its own at the end of a phase without taking a
-/// line another thread writes), kept from step to step.
-#[derive(Clone, Debug, Default)]
+/// Each thread's results and buffers of the phases, a cache line or more
+/// per thread (a thread writes its own at the end of a phase without taking
+/// a line another thread writes), kept from step to step.
+#[derive(Clone, Debug)]
 struct PhaseResults {
     /// Pair transitions of the pair phase.
     transitions: Vec<CachePadded<Transitions>>,
@@ -112,7 +112,7 @@ struct PhaseResults {
 }
 
 /// One thread's totals on the grains of a chunk, from the gather to the
-/// kicks (kept, not zeroed per phase: at N = 16 a step is ~1.5 us).
+/// kicks (kept, not zeroed per phase: at N = 16 a step is ~0.8 us).
 #[derive(Clone, Debug)]
 #[repr(C, align(64))]
 struct ChunkTotals {
