@@ -99,6 +99,8 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
 /// a line another thread writes), kept from step to step.
 #[derive(Clone, Debug)]
 struct PhaseResults {
+    /// The extent of `kick_drift`'s drift.
+    drift: Vec<CachePadded<DriftExtent>>,
     /// Pair transitions of the pair phase.
     transitions: Vec<CachePadded<Transitions>>,
     /// Wall contacts opened and closed, and the drift's extent, of the
@@ -123,6 +125,7 @@ struct ChunkTotals {
 impl PhaseResults {
     fn new(nt: usize) -> Self {
         PhaseResults {
+            drift: vec![CachePadded::default(); nt],
             transitions: vec![CachePadded::default(); nt],
             grains: vec![CachePadded::default(); nt],
             reference: vec![CachePadded::default(); nt],
@@ -440,11 +443,10 @@ impl<L: ContactLaw> Simulation<L> {
         self.run(1);
     }
 
-    /// (skin/2)^2: a grain farther than this from its reference position
-    /// calls for a rebuild.
-    fn half_skin_squared(&self) -> f64 {
-        let half_skin = 0.5 * self.contacts.skin;
-        half_skin * half_skin
+    /// skin/2: a grain farther than this from its reference position calls
+    /// for a rebuild, a wall that moved farther for new wall candidates.
+    fn half_skin(&self) -> f64 {
+        0.5 * self.contacts.skin
     }
 
     /// After a drift: whether a grain is now more than skin/2 from its
@@ -454,7 +456,7 @@ impl<L: ContactLaw> Simulation<L> {
     /// exceed skin/2; the comparison is the same as on every step, so the
     /// rebuilds come at the same steps.
     fn moved_far(&mut self, extent: DriftExtent) -> bool {
-        let half_skin = 0.5 * self.contacts.skin;
+        let half_skin = self.half_skin();
         if let Some(bound) = self.displacement_bound {
             // Per component |x' - x| <= |v dt| (1 + u) + u |x'| (u = eps/2),
             // and the computed |v| is within 2 DIM u of the true one; the
@@ -477,7 +479,8 @@ impl<L: ContactLaw> Simulation<L> {
     /// Whether a grain is more than skin/2 from its reference position,
     /// and the largest squared distance.
     fn far_from_reference(&mut self) -> (bool, f64) {
-        let limit = self.half_skin_squared();
+        let half_skin = self.half_skin();
+        let limit = half_skin * half_skin;
         let n = self.grains.len();
         let nt = self.pool.n_threads();
         let position = &self.grains.position;
@@ -524,7 +527,7 @@ impl<L: ContactLaw> Simulation<L> {
     /// Rebuild the wall candidates if the pair list was rebuilt or a wall
     /// moved more than skin/2 since they were built.
     fn update_wall_candidates(&mut self) {
-        let half_skin = 0.5 * self.contacts.skin;
+        let half_skin = self.half_skin();
         let near = &mut self.walls_near;
         let n = self.grains.len();
         // (NaN positions count as moved.)
@@ -603,8 +606,7 @@ impl<L: ContactLaw> Simulation<L> {
         let position = SharedSlice::new(&mut g.position);
         let velocity = SharedSlice::new(&mut g.velocity);
         let omega = SharedSlice::new(&mut g.angular_velocity);
-        let mut extents = vec![DriftExtent::default(); nt];
-        let extent_slots = SharedSlice::new(&mut extents);
+        let extent_slots = SharedSlice::new(&mut self.results.drift);
         self.pool.run(|t| {
             let r = split_range(n, nt, t);
             // SAFETY: each thread takes its own range.
@@ -623,11 +625,12 @@ impl<L: ContactLaw> Simulation<L> {
                 extent.include(&x[k], &v[k]);
             }
             // SAFETY: slot `t` is this thread's.
-            unsafe { extent_slots.range(t..t + 1)[0] = extent };
+            unsafe { *extent_slots.range(t..t + 1)[0] = extent };
         });
-        extents
-            .into_iter()
-            .fold(DriftExtent::default(), DriftExtent::max)
+        self.results
+            .drift
+            .iter()
+            .fold(DriftExtent::default(), |e, d| e.max(**d))
     }
 
     /// Phase 3: the force of every candidate pair, and status transitions.
